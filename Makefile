@@ -1,0 +1,37 @@
+# Two jobs for a new user (see README):
+#   make book   builds the whole book at paper scale (COMPANION_PROFILE=full) into _build/html
+#   make test   unit tests + every notebook under the small ci profile + a clean -W book build
+PYTHON   ?= python3.11
+VENV     := .venv
+PY       := $(VENV)/bin/python
+# Elsewhere than this machine, torch==2.13.0+cpu comes from the PyTorch CPU index:
+#   make book PIP_ARGS="--extra-index-url https://download.pytorch.org/whl/cpu"
+PIP_ARGS ?=
+STAMP    := $(VENV)/.installed
+
+.PHONY: book test venv clean clean-cache
+
+venv: $(STAMP)
+
+$(STAMP): environment.lock pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet $(PIP_ARGS) -r environment.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+book: $(STAMP)
+	@start=$$(date +%s); \
+	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
+	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
+
+test: $(STAMP)
+	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(PY) -m pytest -q
+	rm -rf .test_build
+	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output .test_build .
+
+clean:
+	rm -rf _build .test_build
+
+clean-cache:
+	rm -rf artifacts

@@ -1,0 +1,38 @@
+title: "Learning without Knowing — an executable companion"
+author: "The companion's authors, after Liu, Zhang, Shen and Zavlanos (L4DC 2021)"
+copyright: "2026"
+logo: ""
+only_build_toc_files: true
+exclude_patterns: [".venv/*", "_build/*", ".test_build/*", "src/*", "tests/*", "benchmarks/*", "artifacts/*", "README.md", ".ci/*", "test-artifacts/*"]
+
+execute:
+  execute_notebooks: cache
+  timeout: 3600
+  allow_errors: false
+  stderr_output: remove-warn
+
+bibtex_bibfiles:
+  - book/references.bib
+
+html:
+  use_repository_button: false
+  home_page_in_navbar: true
+
+latex:
+  latex_documents:
+    targetname: companion.tex
+
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - dollarmath
+    - colon_fence
+    - deflist
+
+sphinx:
+  config:
+    nb_execution_raise_on_error: true
+    nb_execution_show_tb: true
+    bibtex_reference_style: author_year
+    html_show_copyright: false
+    suppress_warnings: ["mystnb.unknown_mime_type"]

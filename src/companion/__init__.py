@@ -1,0 +1,20 @@
+"""Executable companion to Liu, Zhang, Shen and Zavlanos, "Learning without Knowing:
+Unobserved Context in Continuous Transfer Reinforcement Learning" (L4DC 2021).
+
+One module per idea of the paper:
+
+============  ==========================================================
+``bandit``    finite contextual bandits as structural models (Example 1)
+``bounds``    causal bounds on E[V | do(mu_k)] (Theorem 1, eqs. (2)-(3))
+``ucb``       the causal-bound UCB of Algorithm 1 as a reusable object
+``racing``    the racing environment with a hidden track context (Sec. 4)
+``experts``   context-aware PPO experts and the expert dataset tau_D
+``basis``     clustering and behaviour cloning of basis policies (Sec. 3.1)
+``transfer``  Algorithm 1 with PPO improving the chosen arm (Fig. 2b)
+============  ==========================================================
+
+and the pipeline's own: ``profiles`` (budgets), ``artifacts`` (hash-keyed cache),
+``plotting`` (shared figures), ``cli`` (``python -m companion``).
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,115 @@
+"""A content-addressed cache for expensive results (experts, datasets, policies, trials).
+
+An artifact is a folder ``<root>/<stage>-<key>/`` where ``key`` is a SHA-256 hash of
+everything that made it (the stage's parameters, seeds, profile budgets and the
+companion's version). The folder holds the payload files written by the stage and a
+``MANIFEST.json`` with the parameters and the SHA-256 of every payload file. A folder
+whose manifest is missing, whose parameters differ, or whose files do not match their
+hashes is stale or damaged: it is deleted and rebuilt, never silently used.
+
+The root is ``$COMPANION_CACHE`` if set, else ``artifacts/`` at the repository root
+(git-ignored), else ``~/.cache/companion``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+from . import __version__
+
+T = TypeVar("T")
+MANIFEST = "MANIFEST.json"
+
+
+def cache_root() -> Path:
+    """The folder that holds every artifact (created on first use)."""
+    env = os.environ.get("COMPANION_CACHE")
+    if env:
+        root = Path(env)
+    else:
+        repo = Path(__file__).resolve().parents[2]
+        root = repo / "artifacts" if (repo / "pyproject.toml").exists() else Path.home() / ".cache" / "companion"
+    root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def _canonical(params: Mapping[str, Any]) -> str:
+    return json.dumps({"version": __version__, **params}, sort_keys=True, default=repr)
+
+
+def artifact_key(params: Mapping[str, Any]) -> str:
+    """Hex SHA-256 (first 16 digits) of the canonical JSON of ``params``."""
+    return hashlib.sha256(_canonical(params).encode()).hexdigest()[:16]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def artifact_path(stage: str, params: Mapping[str, Any]) -> Path:
+    """Where the artifact of ``stage`` made from ``params`` lives (it may not exist yet)."""
+    return cache_root() / f"{stage}-{artifact_key(params)}"
+
+
+def is_valid(folder: Path, params: Mapping[str, Any]) -> bool:
+    """True when ``folder`` has a manifest for exactly ``params`` and intact files."""
+    try:
+        manifest = json.loads((folder / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return False
+    if manifest.get("params") != json.loads(_canonical(params)):
+        return False
+    files = manifest.get("files", {})
+    if not files:
+        return False
+    for name, digest in files.items():
+        p = folder / name
+        if not p.is_file() or _sha256(p) != digest:
+            return False
+    return True
+
+
+def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
+           load: Callable[[Path], T], *, verbose: bool = True) -> T:
+    """Load the artifact of ``stage`` for ``params``; build it first if absent or damaged.
+
+    :param stage: a short name, e.g. ``"experts"``; part of the folder name.
+    :param params: everything that determines the result (JSON-serialisable).
+    :param build: writes the payload files into the (empty, temporary) folder it is given.
+    :param load: reads the payload back from a valid folder.
+    """
+    folder = artifact_path(stage, params)
+    if folder.exists() and not is_valid(folder, params):
+        if verbose:
+            print(f"[artifacts] {folder.name}: stale or damaged, rebuilding")
+        shutil.rmtree(folder)
+    if not folder.exists():
+        tmp = Path(tempfile.mkdtemp(prefix=f".{stage}-", dir=cache_root()))
+        try:
+            build(tmp)
+            files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
+            if not files:
+                raise RuntimeError(f"stage {stage!r} wrote no files")
+            manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files}
+            (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
+            if folder.exists():  # built concurrently by another process: keep theirs
+                shutil.rmtree(tmp)
+            else:
+                tmp.rename(folder)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+    elif verbose:
+        print(f"[artifacts] {folder.name}: loaded from cache")
+    return load(folder)

@@ -1,0 +1,52 @@
+"""Profiles: one switch for every budget in the companion.
+
+Two profiles exist. ``full`` is the paper's scale (300 expert episodes, 10 trials, ...)
+and is what ``make book`` runs; ``ci`` is small enough that every notebook executes in
+minutes inside the test suite. The profile is read from the environment variable
+``COMPANION_PROFILE`` (default ``full``), so the book, the tests and a reader at a
+kernel all run the same code with the same switch.
+
+Each module keeps its own budgets as a small frozen dataclass with one instance per
+profile, and asks this module which one is in force::
+
+    BUDGETS = {"ci": BanditBudget(seeds=20, horizon=2_000),
+               "full": BanditBudget(seeds=200, horizon=10_000)}
+    budget = select(BUDGETS)          # the instance for the current profile
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import TypeVar
+
+PROFILES: tuple[str, ...] = ("ci", "full")
+"""The known profile names."""
+
+ENV_VAR = "COMPANION_PROFILE"
+DEFAULT = "full"
+
+T = TypeVar("T")
+
+
+def check_profile(name: str) -> str:
+    """Return ``name`` if it is a known profile, else raise ``ValueError`` naming it."""
+    if name not in PROFILES:
+        raise ValueError(f"profile={name!r} is not one of {PROFILES}")
+    return name
+
+
+def current(name: str | None = None) -> str:
+    """The profile in force: ``name`` if given, else ``$COMPANION_PROFILE``, else ``full``."""
+    if name is None:
+        name = os.environ.get(ENV_VAR, "").strip() or DEFAULT
+    return check_profile(name)
+
+
+def select(budgets: Mapping[str, T], name: str | None = None) -> T:
+    """The entry of ``budgets`` for the profile in force (see :func:`current`)."""
+    name = current(name)
+    missing = [p for p in PROFILES if p not in budgets]
+    if missing:
+        raise ValueError(f"budgets lack an entry for profile(s) {missing}")
+    return budgets[name]

@@ -1,0 +1,82 @@
+import json
+
+import pytest
+
+from companion import artifacts, profiles
+
+
+def test_profile_from_environment(monkeypatch):
+    monkeypatch.setenv("COMPANION_PROFILE", "ci")
+    assert profiles.current() == "ci"
+    monkeypatch.delenv("COMPANION_PROFILE")
+    assert profiles.current() == "full"
+    assert profiles.select({"ci": 1, "full": 2}, "ci") == 1
+
+
+def test_bad_profile_is_named(monkeypatch):
+    monkeypatch.setenv("COMPANION_PROFILE", "huge")
+    with pytest.raises(ValueError, match="'huge'"):
+        profiles.current()
+    with pytest.raises(ValueError, match="full"):
+        profiles.select({"ci": 1}, "ci")
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
+    return tmp_path
+
+
+def _build_counter():
+    calls = []
+
+    def build(folder):
+        calls.append(folder)
+        (folder / "x.json").write_text(json.dumps(len(calls)))
+
+    return calls, build
+
+
+def load(folder):
+    return json.loads((folder / "x.json").read_text())
+
+
+def test_cache_reuses_and_rebuilds_on_changed_params(cache):
+    calls, build = _build_counter()
+    assert artifacts.cached("s", {"a": 1}, build, load) == 1
+    assert artifacts.cached("s", {"a": 1}, build, load) == 1
+    assert len(calls) == 1
+    assert artifacts.cached("s", {"a": 2}, build, load) == 2
+    assert len(calls) == 2
+
+
+def test_cache_rebuilds_damaged_file(cache):
+    calls, build = _build_counter()
+    artifacts.cached("s", {"a": 1}, build, load)
+    folder = artifacts.artifact_path("s", {"a": 1})
+    (folder / "x.json").write_text("999")
+    assert not artifacts.is_valid(folder, {"a": 1})
+    assert artifacts.cached("s", {"a": 1}, build, load) == 2
+    (folder / artifacts.MANIFEST).unlink()
+    assert artifacts.cached("s", {"a": 1}, build, load) == 3
+
+
+def test_failed_build_leaves_nothing(cache):
+    def build(folder):
+        (folder / "x.json").write_text("1")
+        raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError):
+        artifacts.cached("s", {"a": 1}, build, load)
+    assert not artifacts.artifact_path("s", {"a": 1}).exists()
+    assert not any(cache.iterdir())
+
+
+def test_cli_lists_stages(capsys):
+    from companion.cli import build_parser
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["--help"])
+    out = capsys.readouterr().out
+    for stage in ("experts", "dataset", "basis", "table2", "transfer"):
+        assert stage in out
