@@ -1,0 +1,394 @@
+"""Basis policies mu_k from the expert dataset, and the Table 2 analogue (Sec. 3.1, Sec. 4).
+
+The learner receives tau_D without U. It (1) describes each trajectory by a feature
+vector, (2) picks the number of clusters K with PCA, (3) clusters the trajectories with
+K-means, which gives each record its basis-policy index m_i, and (4) clones one policy
+mu_k per cluster, plus one on all the data (direct imitation, pi_DI). Theorem 1 then
+bounds E[V | do(mu_k)] from {m_i, V_i} alone; :func:`table2` sets those bounds beside the
+simulated truth, as the paper's Table 2 does.
+
+Feature vector of a trajectory (:func:`trajectory_features`): for each observation
+entry its mean, standard deviation and 10/50/90 % quantiles over the episode, and the
+log of the episode length. Arms are ordered by cluster size, largest first, so arm 0
+is the cluster the expert used most: with P(U = 0) = 0.7 the straight-track-like one,
+the paper's mu_0 -- an order read off the data, never off U.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+from . import artifacts, experts, profiles
+from .bounds import causal_bounds
+from .experts import ENV_ID, POLICY_KWARGS, ExpertDataset, policy_probs, simulate
+
+
+@dataclass(frozen=True)
+class BasisBudget:
+    """What the basis-policy stage and the table spend under one profile."""
+
+    bc_epochs: int
+    """passes of behaviour cloning over a cluster's training steps"""
+    track_episodes: int
+    """episodes per track when each policy is driven on each track (a diagnostic)"""
+    n_eval_episodes: int
+    """episodes with U ~ P(U) that estimate E[V | do(mu_k)] (the paper's simulation)"""
+    seed: int = 0
+    """seed of K-means, of the train/held-out split, of cloning and of the evaluations"""
+    held_out: float = 0.2
+    """share of each cluster's episodes kept out of cloning to measure action accuracy"""
+
+
+BUDGETS = {"ci": BasisBudget(bc_epochs=30, track_episodes=50, n_eval_episodes=400),
+           "full": BasisBudget(bc_epochs=30, track_episodes=200, n_eval_episodes=2000)}
+MAX_COMPONENTS = 10
+"""The eigengap rule looks at the first this many principal components."""
+
+
+# ---------------------------------------------------------------- clustering (Sec. 3.1)
+def trajectory_features(data: ExpertDataset) -> tuple[np.ndarray, list[str]]:
+    """One row per trajectory: per observation entry its mean, std, 10/50/90 % quantiles,
+    then log(episode length)."""
+    d = data.observations[0].shape[1]
+    rows = []
+    for o in data.observations:
+        q = np.quantile(o, [0.1, 0.5, 0.9], axis=0)
+        rows.append(np.concatenate([o.mean(0), o.std(0), *q, [np.log(len(o))]]))
+    names = [f"{s}[{j}]" for s in ("mean", "std", "q10", "q50", "q90") for j in range(d)] + ["log length"]
+    return np.array(rows), names
+
+
+def choose_k(explained: np.ndarray, max_components: int = MAX_COMPONENTS) -> int:
+    """The eigengap rule: K = d + 1, where d leading components come before the largest
+    ratio of consecutive explained variances among the first ``max_components``.
+
+    K well-separated clusters spread their centres over K - 1 directions, which stand out
+    of the within-cluster spread as the leading components.
+    """
+    ev = np.asarray(explained, dtype=float)[:max_components]
+    if ev.size < 2 or np.any(ev <= 0):
+        raise ValueError(f"need >= 2 positive explained variances, got {ev}")
+    return int(np.argmax(ev[:-1] / ev[1:])) + 2
+
+
+@dataclass(frozen=True)
+class Clustering:
+    labels: np.ndarray
+    """m_i: the arm of each record, arms ordered by cluster size (largest first)"""
+    k: int
+    explained: np.ndarray
+    """explained-variance ratio of each principal component of the standardised features"""
+    scores: np.ndarray
+    """each record's first two principal-component scores (for the scatter plot)"""
+    silhouette: dict[int, float]
+    """mean silhouette of K-means with K = 2..6 (a cross-check of the PCA rule)"""
+
+
+def cluster_trajectories(data: ExpertDataset, seed: int = 0) -> Clustering:
+    """Standardise the features, choose K by :func:`choose_k`, K-means (n_init=10) into K."""
+    from sklearn.cluster import KMeans
+    from sklearn.decomposition import PCA
+    from sklearn.metrics import silhouette_score
+    from sklearn.preprocessing import StandardScaler
+
+    x = StandardScaler().fit_transform(trajectory_features(data)[0])
+    pca = PCA(random_state=seed).fit(x)
+    k = choose_k(pca.explained_variance_ratio_)
+    fits = {j: KMeans(j, n_init=10, random_state=seed).fit(x) for j in sorted({k, *range(2, 7)})}
+    raw = fits[k].labels_
+    order = sorted(range(k), key=lambda c: (-np.sum(raw == c), c))   # largest cluster first
+    labels = np.argsort(order)[raw]
+    return Clustering(labels, k, pca.explained_variance_ratio_, pca.transform(x)[:, :2],
+                      {j: float(silhouette_score(x, f.labels_)) for j, f in fits.items() if j <= 6})
+
+
+# ---------------------------------------------------------------- behaviour cloning
+def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """G_t = sum_{t' >= t} gamma^(t'-t) r_t' (the critic's target)."""
+    g, out = 0.0, np.zeros(len(rewards))
+    for t in range(len(rewards) - 1, -1, -1):
+        g = rewards[t] + gamma * g
+        out[t] = g
+    return out
+
+
+def new_policy(env_id: str = ENV_ID, seed: int = 0) -> ActorCriticPolicy:
+    """An untrained SB3 actor-critic with the experts' architecture (``POLICY_KWARGS``)."""
+    torch.manual_seed(seed)
+    env = gym.make(env_id)
+    return ActorCriticPolicy(env.observation_space, env.action_space, lambda _: 1e-3, **POLICY_KWARGS)
+
+
+def behaviour_clone(data: ExpertDataset, episodes: np.ndarray, epochs: int, seed: int,
+                    env_id: str = ENV_ID, held_out: float = 0.2, vf_coef: float = 0.5) -> tuple:
+    """Clone the actions of ``episodes`` of tau_D into an SB3 ActorCriticPolicy.
+
+    Loss: cross-entropy of the recorded actions plus ``vf_coef`` times the squared error
+    of the critic against the discounted returns-to-go, so that PPO later starts from a
+    warm critic. A share ``held_out`` of the episodes is kept out to measure accuracy.
+    :returns: (policy, held-out action accuracy, training action accuracy).
+    """
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(seed)
+    episodes = rng.permutation(np.asarray(episodes))
+    n_test = int(round(held_out * len(episodes))) if len(episodes) > 1 else 0
+    test, train = episodes[:n_test], episodes[n_test:]
+
+    def steps(ids):
+        obs = torch.as_tensor(np.concatenate([data.observations[i] for i in ids]))
+        act = torch.as_tensor(np.concatenate([data.actions[i] for i in ids]))
+        g = np.concatenate([returns_to_go(data.rewards[i], data.gamma) for i in ids])
+        return obs, act, torch.as_tensor(g, dtype=torch.float32)
+
+    policy, (obs, act, g) = new_policy(env_id, seed), steps(train)
+    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(epochs):
+        for b in torch.randperm(len(act), generator=gen).split(256):
+            values, log_prob, _ = policy.evaluate_actions(obs[b], act[b])
+            loss = -log_prob.mean() + vf_coef * torch.mean((values.flatten() - g[b]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    policy.set_training_mode(False)
+
+    def accuracy(o, a) -> float:
+        return float(np.mean(policy_probs(policy)(o.numpy()).argmax(1) == a.numpy())) if len(a) else float("nan")
+    return policy, (accuracy(*steps(test)[:2]) if n_test else float("nan")), accuracy(obs, act)
+
+
+# ---------------------------------------------------------------- the cached basis stage
+def return_range(env_id: str = ENV_ID) -> tuple[float, float]:
+    """(V_l, V_u) from the reward rules alone: every one of T steps a contact gives
+    V_l = R_CONTACT (1 - gamma^T) / (1 - gamma); every reward but the terminal R_FINISH is
+    negative, so V <= V_u = R_FINISH. Valid for any policy (Theorem 1 needs R_V in [V_l, V_u])."""
+    env, gamma = experts._env_module(env_id), experts.env_gamma(env_id)
+    worst = min(env.R_CONTACT, env.R_STEP, 0.0)
+    return float(worst * (1 - gamma ** env.MAX_STEPS) / (1 - gamma)), float(max(env.R_FINISH, 0.0))
+
+
+@dataclass(frozen=True)
+class Basis:
+    """The basis policies mu_k (arm k = ``policies[k]``), pi_DI and what made them."""
+
+    policies: list[ActorCriticPolicy]
+    direct_imitation: ActorCriticPolicy
+    labels: np.ndarray
+    """m_i of every expert record (cluster index = arm)"""
+    returns: np.ndarray
+    """V_i of every expert record"""
+    gamma: float
+    v_min: float
+    """V_l (see :func:`return_range`)"""
+    v_max: float
+    """V_u"""
+    clustering: Clustering
+    accuracy: dict[str, list[float]]
+    """policy name -> [held-out, training] action accuracy of its clone"""
+    track_returns: dict[str, list[list[float]]]
+    """policy name -> per track u: [mean V, finish rate] (diagnostic: forced U)"""
+    policy_kwargs: dict = field(default_factory=lambda: dict(POLICY_KWARGS))
+
+    @property
+    def k(self) -> int:
+        return self.clustering.k
+
+
+def _names(k: int) -> list[str]:
+    return [f"mu_{j}" for j in range(k)] + ["pi_DI"]
+
+
+def _basis_params(eb, bb: BasisBudget, env_id: str) -> dict:
+    return {"dataset": experts._dataset_params(eb, env_id), "basis": asdict(bb), "policy": POLICY_KWARGS,
+            "code": experts.code_hash(trajectory_features, choose_k, cluster_trajectories, returns_to_go,
+                                      new_policy, behaviour_clone, _build_basis)}
+
+
+def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
+    def build(folder: Path) -> None:
+        data = experts.load_dataset(budget=eb, env_id=env_id, progress=progress)
+        c = cluster_trajectories(data, bb.seed)
+        groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
+        report = {"k": c.k, "silhouette": c.silhouette, "accuracy": {}, "track_returns": {}}
+        drivers = {}
+        for j, (name, ids) in enumerate(zip(_names(c.k), groups)):
+            policy, acc_test, acc_train = behaviour_clone(data, ids, bb.bc_epochs, bb.seed + j, env_id, bb.held_out)
+            torch.save(policy.state_dict(), folder / f"{name}.pt")
+            report["accuracy"][name], drivers[name] = [acc_test, acc_train], policy
+        # diagnostic: every clone and every expert driven on each track (U forced)
+        drivers |= {f"expert_{u}": m for u, m in experts.load_experts(budget=eb, env_id=env_id).items()}
+        for name, pol in drivers.items():
+            report["track_returns"][name] = [
+                [float(r.returns.mean()), float(r.finished.mean())]
+                for u in (0, 1) for r in [simulate(policy_probs(pol), env_id, bb.track_episodes,
+                                                   seed=bb.seed + 50 + u, context=u)]]
+        np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
+                 returns=data.returns, gamma=data.gamma)
+        (folder / "report.json").write_text(json.dumps(report, indent=1))
+    return build
+
+
+def _load_basis(env_id: str):
+    def load(folder: Path) -> Basis:
+        rep = json.loads((folder / "report.json").read_text())
+        with np.load(folder / "clustering.npz") as z:
+            c = Clustering(z["labels"], rep["k"], z["explained"], z["scores"],
+                           {int(j): s for j, s in rep["silhouette"].items()})
+            returns, gamma = z["returns"], float(z["gamma"])
+        pols = []
+        for name in _names(c.k):
+            p = new_policy(env_id)
+            p.load_state_dict(torch.load(folder / f"{name}.pt", weights_only=True))
+            p.set_training_mode(False)
+            pols.append(p)
+        return Basis(pols[:-1], pols[-1], c.labels, returns, gamma, *return_range(env_id), c,
+                     rep["accuracy"], rep["track_returns"])
+    return load
+
+
+def load_basis(profile: str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
+               env_id: str = ENV_ID, progress: bool = False) -> Basis:
+    """The cached :class:`Basis`; builds the experts and the dataset first if needed."""
+    eb = expert_budget or profiles.select(experts.BUDGETS, profile)
+    bb = budget or profiles.select(BUDGETS, profile)
+    experts._ensure_registered(env_id)
+    return artifacts.cached("basis", _basis_params(eb, bb, env_id), _build_basis(eb, bb, env_id, progress),
+                            _load_basis(env_id), verbose=False)
+
+
+# ---------------------------------------------------------------- Table 2
+def context_agreement(labels: np.ndarray, profile: str | None = None, **kw) -> tuple[float, np.ndarray, np.ndarray]:
+    """DIAGNOSTIC ONLY (reads the hidden U): how well the clusters match the contexts.
+
+    :returns: adjusted Rand index of ``labels`` vs U; per arm, the share of its records
+        whose U is the arm's majority U; per arm, that majority U.
+    """
+    from sklearn.metrics import adjusted_rand_score
+
+    hidden = experts.load_hidden_contexts(profile, **kw)
+    k = int(labels.max()) + 1
+    majority = np.array([np.bincount(hidden[labels == j], minlength=2).argmax() for j in range(k)])
+    purity = np.array([np.mean(hidden[labels == j] == majority[j]) for j in range(k)])
+    return float(adjusted_rand_score(hidden, labels)), purity, majority
+
+
+@dataclass(frozen=True)
+class Table2:
+    """The paper's Table 2 for our basis policies (arrays indexed by arm k)."""
+
+    p: np.ndarray
+    """P(mu_k): share of expert records in cluster k"""
+    empirical_mean: np.ndarray
+    """E[V | mu_k], from the expert data"""
+    true_value: np.ndarray
+    """E[V | do(mu_k)]: mean return of mu_k over fresh episodes with U ~ P(U)"""
+    true_value_se: np.ndarray
+    lower: np.ndarray
+    """l_k, Theorem 1 eq. (3) (= eq. (2)'s lower bound)"""
+    upper: np.ndarray
+    """h_k, eq. (3): E[V] for every arm"""
+    lower2: np.ndarray
+    upper2: np.ndarray
+    """h_k by eq. (2)"""
+    value_by_context: np.ndarray
+    """(K, 2) diagnostic: mean return of mu_k in the episodes with U = 0 and U = 1"""
+    ari: float
+    context_agreement: np.ndarray
+    """per arm, the share of its records with the arm's majority hidden U (diagnostic)"""
+    majority_context: np.ndarray
+    best_arm: int
+    """argmax_k E[V | do(mu_k)]"""
+    gamma: float
+    v_min: float
+    v_max: float
+    profile: str
+    n_expert_episodes: int
+    n_eval_episodes: int
+
+    def to_json(self) -> dict:
+        arms = [{"p": self.p[k], "empirical_mean": self.empirical_mean[k], "true_value": self.true_value[k],
+                 "true_value_se": self.true_value_se[k], "lower": self.lower[k], "upper": self.upper[k],
+                 "lower_eq2": self.lower2[k], "upper_eq2": self.upper2[k],
+                 "context_agreement": self.context_agreement[k]} for k in range(len(self.p))]
+        return {"profile": self.profile, "gamma": self.gamma, "v_min": self.v_min, "v_max": self.v_max,
+                "n_expert_episodes": self.n_expert_episodes, "n_eval_episodes": self.n_eval_episodes,
+                "ari": self.ari, "best_arm": self.best_arm,
+                "arms": [{k: float(v) for k, v in a.items()} for a in arms]}
+
+
+def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict, progress: bool):
+    def build(folder: Path) -> None:
+        from .bounds import empirical_summary
+
+        k = b.k
+        p, mean = empirical_summary(b.labels, b.returns, k)
+        lower, upper = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=True)
+        lower2, upper2 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=False)
+        runs = [simulate(policy_probs(pol), env_id, bb.n_eval_episodes, seed=bb.seed + 1000 + j,
+                         progress=progress) for j, pol in enumerate(b.policies)]   # do(mu_k): U ~ P(U)
+        by_u = [[r.returns[r.contexts == u].mean() if np.any(r.contexts == u) else np.nan for u in (0, 1)]
+                for r in runs]
+        ari, purity, majority = context_agreement(b.labels, **kw)
+        true = np.array([r.returns.mean() for r in runs])
+        se = np.array([r.returns.std(ddof=1) / np.sqrt(len(r.returns)) for r in runs])
+        np.savez(folder / "table2.npz", p=p, empirical_mean=mean, true_value=true, true_value_se=se,
+                 lower=lower, upper=upper, lower2=lower2, upper2=upper2, value_by_context=np.array(by_u),
+                 ari=ari, context_agreement=purity, majority_context=majority, best_arm=int(np.argmax(true)),
+                 gamma=b.gamma, v_min=b.v_min, v_max=b.v_max, profile=profile,
+                 n_expert_episodes=len(b.labels), n_eval_episodes=bb.n_eval_episodes)
+    return build
+
+
+def _load_table(folder: Path) -> Table2:
+    with np.load(folder / "table2.npz") as z:
+        vals = {f: z[f] for f in Table2.__dataclass_fields__}
+    scalars = {"ari": float, "best_arm": int, "gamma": float, "v_min": float, "v_max": float, "profile": str,
+               "n_expert_episodes": int, "n_eval_episodes": int}
+    return Table2(**{f: (scalars[f](v) if f in scalars else v) for f, v in vals.items()})
+
+
+def table2(profile: str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
+           env_id: str = ENV_ID, progress: bool = False) -> Table2:
+    """The Table 2 analogue (cached): P(mu_k), E[V|mu_k], E[V|do(mu_k)] +- SE, l_k, h_k."""
+    name = profiles.current(profile)
+    eb = expert_budget or profiles.select(experts.BUDGETS, name)
+    bb = budget or profiles.select(BUDGETS, name)
+    b = load_basis(expert_budget=eb, budget=bb, env_id=env_id, progress=progress)
+    params = {"basis": _basis_params(eb, bb, env_id), "profile": name, "code": experts.code_hash(_build_table)}
+    kw = {"budget": eb, "env_id": env_id}
+    return artifacts.cached("table2", params, _build_table(b, bb, name, env_id, kw, progress), _load_table,
+                            verbose=False)
+
+
+# ---------------------------------------------------------------- command line
+def run_basis(args) -> int:
+    """``python -m companion basis``: cluster tau_D and clone the basis policies."""
+    b = load_basis(args.profile, progress=True)
+    print(f"K = {b.k} basis policies; cluster sizes {np.bincount(b.labels).tolist()}")
+    for name, (test, train) in b.accuracy.items():
+        (r0, f0), (r1, f1) = b.track_returns[name]
+        print(f"{name:6s} held-out accuracy {test:.3f} (train {train:.3f}); V on track 0: {r0:.3f} "
+              f"(finish {f0:.0%}), on track 1: {r1:.3f} (finish {f1:.0%})")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"k": b.k, "accuracy": b.accuracy, "track_returns": b.track_returns}))
+    return 0
+
+
+def run_table2(args) -> int:
+    """``python -m companion table2``: the Table 2 analogue; ``--json PATH`` writes it."""
+    t = table2(args.profile, progress=True)
+    print("arm   P(mu_k)  E[V|mu_k]  E[V|do(mu_k)]    l_k     h_k (eq. 3)  h_k (eq. 2)")
+    for k in range(len(t.p)):
+        print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"
+              f"  {t.lower[k]:7.3f}  {t.upper[k]:7.3f}  {t.upper2[k]:11.3f}")
+    print(f"V_l = {t.v_min:.3f}, V_u = {t.v_max:.3f}, gamma = {t.gamma}; ARI vs hidden U = {t.ari:.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(t.to_json(), indent=1))
+    return 0
