@@ -99,3 +99,89 @@ def paper_causal_graphs() -> plt.Figure:
                       title="(c) learner: $\\pi(a\\mid s)$")
     fig.tight_layout()
     return fig
+
+
+# ---- the bandit chapters ------------------------------------------------------------
+def plot_observed_vs_interventional(ax: Axes, model) -> None:
+    """Bars of ``E[r|a]`` (what the expert's records show) and ``E[r|do(a)]`` per arm."""
+    arms = np.arange(model.n_arms)
+    for shift, values, label, color in (
+            (-0.18, model.observational_means(), "observed $E[r\\mid a]$", COLORS["observational"]),
+            (0.18, model.interventional_means(), "interventional $E[r\\mid do(a)]$", COLORS["oracle"])):
+        bars = ax.bar(arms + shift, values, width=0.34, label=label, color=color)
+        ax.bar_label(bars, fmt="%.4g", fontsize=9)
+    ax.set_xticks(arms, [f"a={a}" for a in arms])
+    ax.set_ylabel("mean reward")
+    ax.legend(loc="upper right")
+
+
+def plot_bounds(ax: Axes, bounds: dict[str, tuple[np.ndarray, np.ndarray]], truth: np.ndarray,
+                observed: np.ndarray | None = None) -> None:
+    """Each named ``(lower, upper)`` as an interval per arm, beside the true ``E[V|do(mu_k)]``.
+
+    A true value outside an interval is drawn as a red cross on that interval.
+    """
+    truth = np.asarray(truth, dtype=float)
+    K, n = truth.size, len(bounds)
+    offsets = np.linspace(-0.2, 0.2, n) if n > 1 else np.zeros(1)
+    for j, (name, (lo, hi)) in enumerate(bounds.items()):
+        x = np.arange(K) + offsets[j]
+        ax.vlines(x, lo, hi, lw=6, alpha=0.55, color=f"C{j}", label=name)
+        bad = (truth < lo) | (truth > hi)
+        ax.scatter(x[bad], truth[bad], marker="x", s=60, color="red", zorder=4,
+                   label="true value outside" if bad.any() else None)
+    ax.hlines(truth, np.arange(K) - 0.32, np.arange(K) + 0.32, color=COLORS["oracle"], lw=2,
+              label="$E[V\\mid do(\\mu_k)]$")
+    if observed is not None:
+        ax.scatter(np.arange(K), observed, marker="o", facecolor="white",
+                   edgecolor=COLORS["observational"], zorder=3, label="$E[V\\mid \\mu_k]$")
+    ax.set_xticks(np.arange(K), [f"$\\mu_{k}$" for k in range(K)])
+    ax.set_xlim(-0.6, K - 0.4)
+    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+
+
+def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float = 1.0,
+                           v_max: float = 11.0) -> plt.Figure:
+    """Theorem 1's eq. (2) and eq. (3) bounds for Example 1 with ``P(U=0)=p0`` and the expert's
+    accuracy, against the true effects (the static and the interactive figure of the chapter)."""
+    from .bandit import example1
+
+    model = example1(p0, accuracy)
+    bounds = {"eq. (2)": model.causal_bounds(v_min, v_max, expert_optimal=False),
+              "eq. (3)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    plot_bounds(ax, bounds, model.interventional_means(), model.observational_means())
+    holds = "holds" if model.expert_optimal() else "fails"
+    ax.set_title(f"P(U=0)={p0:.2f}, expert accuracy={accuracy:.2f}: eq. (3)'s assumption {holds}",
+                 fontsize=9)
+    ax.set_ylabel("reward")
+    fig.tight_layout()
+    return fig
+
+
+def plot_regret(ax: Axes, curves: dict[str, np.ndarray], colors: dict[str, str] | None = None) -> None:
+    """Cumulative regret, mean and 95% band over seeds, one curve per method (rows = seeds)."""
+    for name, runs in curves.items():
+        x = np.arange(1, runs.shape[1] + 1)
+        mean_band(ax, x, runs, label=f"{name} ({runs.shape[0]} seeds)",
+                  color=(colors or {}).get(name))
+    ax.set_xlabel("round $t$")
+    ax.set_ylabel("cumulative regret")
+    ax.legend(loc="upper left")
+
+
+def plot_cap_trace(ax: Axes, trace: dict[str, np.ndarray], upper: np.ndarray, arm: int,
+                   label: str = "") -> None:
+    """``H_k``, ``h_k`` and ``min{H_k, h_k}`` of one arm over rounds (from ``run_policy(trace=True)``)."""
+    H = trace["index"][:, arm]
+    t = np.arange(1, H.size + 1)
+    ok = np.isfinite(H)
+    ax.plot(t[ok], H[ok], color="C0", lw=1.2, label=f"$H_{arm}$ (UCB index)")
+    ax.axhline(upper[arm], color="C3", ls="--", lw=1.2, label=f"$h_{arm}$ (causal cap)")
+    ax.plot(t[ok], trace["capped_index"][ok, arm], color="C1", lw=2, alpha=0.7,
+            label=f"$\\min\\{{H_{arm}, h_{arm}\\}}$")
+    ax.set_xscale("log")
+    ax.set_xlabel("round $t$")
+    ax.set_ylabel("index")
+    ax.set_title(label, fontsize=9)
+    ax.legend(loc="upper right", fontsize=8)
