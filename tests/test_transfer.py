@@ -1,0 +1,208 @@
+"""Tests of the transfer machinery (companion.transfer, companion.finetune) on stand-ins.
+
+The stand-ins are small and fast: a gymnasium environment with Discrete(5) actions and a
+hidden context, and arms that are SB3 ActorCriticPolicy networks biased toward the
+action that is right in one context. None of the real racing pieces is needed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import cloudpickle
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+from stable_baselines3 import PPO
+
+from companion import transfer
+from companion.finetune import Evaluator, Finetune, OnlineLearner, make_model, sample
+from companion.ucb import CausalUCB
+
+cloudpickle.register_pickle_by_value(sys.modules[__name__])  # stand-ins travel to workers
+
+
+class StandInEnv(gym.Env):
+    """Five cells to the finish; in context u the action u + 1 advances, others bump a wall."""
+
+    observation_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+    action_space = spaces.Discrete(5)
+
+    def __init__(self, p_straight: float = 0.7):
+        self.p_straight = p_straight
+
+    def _obs(self):
+        return np.array([self.pos / 5, self.t / 20, self.np_random.uniform(-0.1, 0.1), 0.0], np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.context = int(self.np_random.random() >= self.p_straight)
+        if options and options.get("context") is not None:
+            self.context = int(options["context"])
+        self.pos = self.t = 0
+        return self._obs(), {"context": self.context}
+
+    def step(self, action):
+        self.t += 1
+        reward = -0.003
+        if int(action) == self.context + 1:
+            self.pos += 1
+        else:
+            reward = -0.08
+        terminated = self.pos >= 5
+        reward += 1.0 if terminated else 0.0
+        return self._obs(), reward, terminated, self.t >= 20, {"context": self.context}
+
+
+def stand_in_env() -> gym.Env:
+    return StandInEnv()
+
+
+KWARGS = {"net_arch": [16, 16]}
+
+
+def stand_in_policy(favourite: int, seed: int) -> dict:
+    """A random ActorCriticPolicy whose logits favour action ``favourite``."""
+    model = PPO("MlpPolicy", stand_in_env(), policy_kwargs=KWARGS, seed=seed, device="cpu")
+    with torch.no_grad():
+        model.policy.action_net.bias.zero_()
+        model.policy.action_net.bias[favourite] = 3.0
+    return model.policy.state_dict()
+
+
+def stand_in_setup(**overrides) -> transfer.Setup:
+    base = dict(policies=(stand_in_policy(1, 0), stand_in_policy(2, 1)),
+                direct_imitation=stand_in_policy(0, 2), policy_kwargs=KWARGS,
+                lower=(-1.0, -1.5), upper=(0.6, 0.6), gamma=0.99, episodes=24, eval_every=8,
+                eval_per_context=3, make_env=stand_in_env, scheme=Finetune(update_every=2, replay=4, minibatch=32))
+    return transfer.Setup(**{**base, **overrides})
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
+    return tmp_path
+
+
+def test_sample_follows_probabilities():
+    rng = np.random.default_rng(0)
+    p = np.tile([0.1, 0.0, 0.6, 0.3, 0.0], (20_000, 1))
+    counts = np.bincount(sample(p, rng), minlength=5) / 20_000
+    assert np.allclose(counts, p[0], atol=0.02)
+    assert counts[1] == counts[4] == 0
+
+
+def test_finetune_rejects_bad_settings():
+    with pytest.raises(ValueError, match="lr=0"):
+        Finetune(lr=0)
+    with pytest.raises(ValueError, match="replay=2 must be >= update_every=4"):
+        Finetune(replay=2, update_every=4)
+
+
+def test_episode_and_evaluation_are_seeded():
+    env = stand_in_env()
+    sd = stand_in_policy(1, 0)
+    runs = [OnlineLearner(make_model(env, KWARGS, sd, 1e-4, 0), None, 0.99, seed=5).run_episode(env, 3, 0)
+            for _ in range(2)]
+    assert np.array_equal(runs[0].actions, runs[1].actions) and runs[0].value == runs[1].value
+    assert runs[0].context == 0 and len(runs[0].obs) == len(runs[0].rewards)
+    ev = Evaluator(stand_in_env, (0.7, 0.3), 4, 0.99)
+    policy = make_model(env, KWARGS, sd, 1e-4, 0).policy
+    assert ev.returns(policy).shape == (2, 4)
+    assert ev(policy) == ev(policy)
+    # the arm that favours action 1 finishes in context 0 and not in context 1
+    per_context = ev.returns(policy).mean(axis=1)
+    assert per_context[0] > 0.5 > per_context[1]
+    with pytest.raises(ValueError, match="probability vector"):
+        Evaluator(stand_in_env, (0.7, 0.7), 4, 0.99)
+
+
+def test_update_changes_policy_and_frozen_arm_does_not():
+    env = stand_in_env()
+    sd = stand_in_policy(0, 0)
+    learner = OnlineLearner(make_model(env, KWARGS, sd, 1e-3, 0),
+                            Finetune(lr=1e-3, update_every=2, replay=2, minibatch=16, target_kl=None), 0.99, 0)
+    frozen = OnlineLearner(make_model(env, KWARGS, sd, 1e-3, 0), None, 0.99, 0)
+    for seed in range(4):
+        for arm in (learner, frozen):
+            arm.observe(arm.run_episode(env, seed, 0))
+    assert learner.updates == 2 and frozen.updates == 0
+    after = learner.policy.state_dict()
+    assert any(not torch.equal(after[k], sd[k]) for k in sd)
+    assert all(torch.equal(frozen.policy.state_dict()[k], sd[k]) for k in sd)
+
+
+def test_critic_warmup_leaves_actor_alone():
+    env = stand_in_env()
+    sd = stand_in_policy(0, 0)
+    learner = OnlineLearner(make_model(env, KWARGS, sd, 1e-3, 0),
+                            Finetune(lr=1e-3, update_every=1, replay=1, critic_warmup=3), 0.99, 0)
+    for seed in range(3):
+        learner.observe(learner.run_episode(env, seed, 0))
+    after = learner.policy.state_dict()
+    assert all(torch.equal(after[k], sd[k]) for k in sd if k.startswith("action_net"))
+    assert not torch.equal(after["value_net.weight"], sd["value_net.weight"])
+
+
+def test_algorithm1_loop_records_every_episode():
+    setup = stand_in_setup()
+    env = stand_in_env()
+    arms, bandit = transfer.method_arms(setup, "causal_ucb", env, seed=0)
+    episodes = transfer.schedule(0, setup.episodes, setup.p_context)
+    out = transfer.algorithm1(arms, bandit, env, episodes, lambda p: 0.5, setup.eval_every)
+    assert list(out["arms"][:2]) == [0, 1]  # line 2: every arm once
+    assert out["returns"].shape == (24,) and out["evals"].shape == (3,)
+    assert np.array_equal(out["contexts"], [u for _, u in episodes])
+    assert sum(a.episodes for a in arms) == 24 and bandit.counts.sum() == 24
+
+
+def test_output_arm_is_most_pulled_then_best_mean():
+    b = CausalUCB(3)
+    for k, v in [(0, 0.1), (1, 0.5), (2, 0.2), (1, 0.4), (2, 0.9)]:
+        b.update(k, v)
+    assert transfer.output_arm(b) == 2  # counts (1, 2, 2): tie broken by the higher mean
+
+
+def test_trial_is_reproducible_and_methods_share_contexts():
+    setup = stand_in_setup(episodes=12, eval_every=6)
+    a, b = transfer.run_trial(setup, 1), transfer.run_trial(setup, 1)
+    for m in transfer.METHODS:
+        for k in a[m]:
+            assert np.array_equal(a[m][k], b[m][k]), (m, k)
+    assert np.array_equal(a["ucb"]["contexts"], a["direct_imitation"]["contexts"])
+    assert not np.array_equal(a["ucb"]["contexts"], transfer.run_trial(setup, 2)["ucb"]["contexts"])
+    assert set(a["direct_imitation"]["arms"]) == {0}
+
+
+def test_trials_are_cached_and_parallel_matches_serial(cache):
+    setup = stand_in_setup(episodes=10, eval_every=5)
+    serial = transfer.run_trials(setup, 2, jobs=1, progress=False)
+    assert len(list(cache.glob(f"{transfer.STAGE}-*"))) == 2
+    for folder in cache.glob(f"{transfer.STAGE}-*"):   # a damaged trial is rebuilt
+        (folder / "trial.npz").write_bytes(b"junk")
+        break
+    again = transfer.run_trials(setup, 2, jobs=2, progress=False)
+    for s, p in zip(serial, again):
+        assert np.array_equal(s["causal_ucb"]["returns"], p["causal_ucb"]["returns"])
+
+
+def test_dask_local_cluster_matches_serial(cache):
+    distributed = pytest.importorskip("distributed")
+    setup = stand_in_setup(episodes=10, eval_every=5)
+    expected = transfer.run_trial(setup, 0)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        got = transfer.run_trials(setup, 2, scheduler=cluster.scheduler_address, progress=False)
+    assert np.array_equal(got[0]["ucb"]["returns"], expected["ucb"]["returns"])
+    assert len(list(cache.glob(f"{transfer.STAGE}-*"))) == 2
+
+
+def test_bad_inputs_are_named():
+    setup = stand_in_setup()
+    with pytest.raises(ValueError, match="method='nope'"):
+        transfer.method_arms(setup, "nope", stand_in_env(), 0)
+    with pytest.raises(ValueError, match="jobs=0"):
+        transfer.run_trials(setup, 1, jobs=0)
