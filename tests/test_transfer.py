@@ -206,3 +206,55 @@ def test_bad_inputs_are_named():
         transfer.method_arms(setup, "nope", stand_in_env(), 0)
     with pytest.raises(ValueError, match="jobs=0"):
         transfer.run_trials(setup, 1, jobs=0)
+
+
+def test_smooth_settle_and_ci():
+    r = np.array([[1.0, 3.0, 5.0, 7.0]])
+    assert np.allclose(transfer.smooth(r, 2), [[1.0, 2.0, 4.0, 6.0]])
+    at = np.array([10, 20, 30, 40, 50])
+    assert transfer.settle(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
+    assert transfer.settle(np.ones(5), at) == 10
+    m, lo, hi = transfer.mean_ci([1.0, 2.0, 3.0])
+    assert m == 2.0 and np.isclose(hi - m, 4.302652729911275 / np.sqrt(3))  # t_{0.975, 2} * sd / sqrt(n)
+
+
+def synthetic_result(n=10, E=40, seed=0) -> transfer.TransferResult:
+    """Made-up trials: causal_ucb always on arm 1 and rising; ucb explores arm 0; DI flat and low."""
+    rng = np.random.default_rng(seed)
+    runs = {}
+    for m, level, wander in (("causal_ucb", 0.4, 0.02), ("ucb", 0.35, 0.1), ("direct_imitation", 0.0, 0.02)):
+        arms = np.ones((n, E), dtype=int)
+        if m == "ucb":
+            arms[:, :8] = rng.integers(0, 2, size=(n, 8))
+        if m == "direct_imitation":
+            arms[:] = 0
+        returns = level + wander * rng.standard_normal((n, E)) - 0.3 * (arms == 0)
+        evals = level + np.linspace(0, 0.1, 4) + 0.01 * rng.standard_normal((n, 4))
+        runs[m] = {"returns": returns, "arms": arms, "contexts": np.zeros((n, E), int), "evals": evals}
+    return transfer.TransferResult("ci", runs, np.array([10, 20, 30, 40]), 0.5, np.array([0.0, 0.4]), -0.1)
+
+
+def test_result_table_claims_and_json():
+    res = synthetic_result()
+    table = res.table()
+    assert np.isnan(table.loc["direct_imitation", "share on worse arm"])
+    assert table.loc["causal_ucb", "share on worse arm"] == 0
+    assert table.loc["ucb", "share on worse arm"] > 0.05
+    claims = res.claims()["holds"]
+    assert claims["fewer episodes on the worse arm than ucb"] and claims["beats direct imitation"]
+    assert claims["less variance than ucb"] and claims["improves on the best basis policy"]
+    assert claims["closes half the gap to the oracle"]   # 0.4 + 0.1 reaches the oracle's 0.5
+    doc = json.loads(json.dumps(res.to_json()))
+    assert doc["best_arm"] == 1 and len(doc["methods"]["ucb"]["arms"]) == 10
+    assert len(doc["methods"]["direct_imitation"]["returns"][0]) == 40
+
+
+def test_sensitivity_on_frozen_arms_prefers_causal_ties():
+    # arm 1 is better in both contexts; the caps are equal and below every index
+    pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
+    setup = stand_in_setup(episodes=60, lower=(-1.0, -1.0), upper=(0.1, 0.1))
+    sens = transfer.sensitivity(setup, pools, trials=6, best_arm=1, ties=("mean",), scales=(1.0,))
+    share = dict(zip(sens["method"], sens["share"]))
+    assert share["causal_ucb"] < share["ucb"]
+    arm = transfer.PoolArm(pools[0], 0)
+    assert arm.run_episode(None, 4, 1).value == pools[0, 1, 4 % 3] and arm.observe(None) is None

@@ -309,3 +309,372 @@ def _TqdmCallback(total: int, progress: bool):
             self.bar.close()
 
     return Bar()
+
+
+# ---------------------------------------------------------------------------------------
+# Frozen arms: the sensitivity of the bandit part to the tie rule and the exploration scale
+
+TIES = ("mean", "random", "index")
+"""tie rules of CausalUCB: higher V_hat_k, uniformly at random, lowest index"""
+SCALES = (0.1, 0.3, 1.0, 3.0)
+"""c in f(i) = c log i"""
+
+
+@dataclass
+class _Pull:
+    value: float
+    context: int
+
+
+@dataclass
+class PoolArm:
+    """A frozen arm: each pull replays a recorded return of this arm in the episode's context.
+
+    The record is picked by the episode seed, so two methods that pull the same arm in
+    the same episode see the same return (common random numbers).
+    """
+
+    pool: np.ndarray  # (n_contexts, n) recorded returns
+    arm: int
+    policy: None = None
+
+    def run_episode(self, env, seed: int, context: int) -> _Pull:
+        n = self.pool.shape[1]
+        return _Pull(float(self.pool[context, (seed + 7919 * self.arm) % n]), int(context))
+
+    def observe(self, trajectory) -> None:
+        """Frozen: nothing is learned."""
+
+
+def reference(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:
+    """Start values of the basis policies and pi_DI on the evaluation seeds, and return pools.
+
+    ``basis_values[k]``: mixed value of mu_k before any online episode (the same
+    :class:`Evaluator` as the checkpoints); ``pools[k]``: ``pool_per_context`` returns of
+    the frozen mu_k in each context on other seeds, for :func:`sensitivity`.
+    """
+    params = {**setup.params(), "pool_per_context": pool_per_context}
+
+    def build(folder: Path) -> None:
+        torch.set_num_threads(1)
+        env = setup.make_env()
+        policies = [make_model(env, setup.policy_kwargs, sd, 1e-4, 0).policy
+                    for sd in (*setup.policies, setup.direct_imitation)]
+        ev = Evaluator(setup.make_env, setup.p_context, setup.eval_per_context, setup.gamma)
+        pool = Evaluator(setup.make_env, setup.p_context, pool_per_context, setup.gamma, seed=20_000)
+        values = [ev(p) for p in policies]
+        np.savez(folder / "reference.npz", basis_values=values[:-1], di_value=values[-1],
+                 pools=np.stack([pool.returns(p) for p in policies[:-1]]))
+
+    def load(folder: Path) -> dict:
+        with np.load(folder / "reference.npz") as z:
+            return {k: z[k] for k in z.files}
+
+    return artifacts.cached("transfer-reference", params, build, load, verbose=False)
+
+
+def sensitivity(setup: Setup, pools: np.ndarray, trials: int, best_arm: int,
+                ties: Sequence[str] = TIES, scales: Sequence[float] = SCALES):
+    """Share of episodes on a worse arm, Algorithm 1 vs plain UCB, per (tie rule, c).
+
+    Frozen arms (no PPO): returns are resampled from ``pools``, so the study isolates
+    the bandit. Same schedules as the trials; f(i) = c log i for both methods.
+    :returns: a DataFrame with columns tie, scale, method, share, lo, hi.
+    """
+    import pandas as pd
+
+    rows = []
+    for tie in ties:
+        for c in scales:
+            for method, bounds in (("causal_ucb", (setup.lower, setup.upper)), ("ucb", (None, None))):
+                shares = []
+                for t in range(trials):
+                    arms = [PoolArm(pools[k], k) for k in range(len(pools))]
+                    bandit = CausalUCB(len(arms), *bounds, seed=t, scale=c, tie=tie)
+                    out = algorithm1(arms, bandit, None, schedule(t, setup.episodes, setup.p_context))
+                    shares.append(np.mean(out["arms"] != best_arm))
+                m, lo, hi = mean_ci(shares)
+                rows.append({"tie": tie, "scale": c, "method": method, "share": m, "lo": lo, "hi": hi})
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------------------------
+# Results: the table, the claims, the figures
+
+
+def mean_ci(x, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and its Student-t ``level`` confidence interval over independent trials."""
+    from scipy.stats import t as student
+
+    x = np.asarray(x, dtype=float)
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, m, m
+    half = float(student.ppf(0.5 + level / 2, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)))
+    return m, m - half, m + half
+
+
+def smooth(returns: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average of each row (the first points average what exists so far)."""
+    c = np.cumsum(np.asarray(returns, dtype=float), axis=-1)
+    c[..., window:] = c[..., window:] - c[..., :-window]
+    return c / np.minimum(np.arange(1, returns.shape[-1] + 1), window)
+
+
+def settle(curve: np.ndarray, at: np.ndarray, tol: float = 0.05) -> float:
+    """First checkpoint episode after which ``curve`` stays within ``tol`` of its final value."""
+    far = np.flatnonzero(np.abs(curve - curve[-1]) > tol)
+    return float(at[far[-1] + 1]) if len(far) else float(at[0])
+
+
+@dataclass
+class TransferResult:
+    """All trials of the three methods, the oracle and the start values (Fig. 2b's data)."""
+
+    profile: str
+    runs: dict[str, dict[str, np.ndarray]]
+    """method -> returns, arms, contexts of shape (trials, E); evals of shape (trials, checkpoints)"""
+    eval_at: np.ndarray
+    """episode count at each checkpoint"""
+    oracle_value: float
+    basis_values: np.ndarray
+    """mixed value of each basis policy before any online episode"""
+    di_value: float
+    """mixed value of pi_DI before any online episode"""
+    window: int = 20
+    """moving-average window of the per-episode return curves"""
+    sens: object = field(default=None, repr=False)
+    """the sensitivity DataFrame, if computed"""
+
+    @property
+    def best_arm(self) -> int:
+        return int(np.argmax(self.basis_values))
+
+    @property
+    def episodes(self) -> int:
+        return self.runs[METHODS[0]]["returns"].shape[1]
+
+    @property
+    def trials(self) -> int:
+        return self.runs[METHODS[0]]["returns"].shape[0]
+
+    def per_trial(self, method: str) -> dict[str, np.ndarray]:
+        """One number per trial for each statistic of the table."""
+        r = self.runs[method]
+        return {"final": r["evals"][:, -1],
+                "regret": (self.oracle_value - r["returns"]).sum(axis=1),
+                "worse": (r["arms"] != self.best_arm).mean(axis=1) if method != "direct_imitation"
+                else np.full(self.trials, np.nan),
+                "settle": np.array([settle(c, self.eval_at) for c in r["evals"]]),
+                "closure": (r["evals"][:, -1] - self.basis_values.max())
+                / (self.oracle_value - self.basis_values.max())}
+
+    def spread(self, method: str, trials: np.ndarray | None = None) -> float:
+        """Mean over episodes of the across-trial SD of the smoothed return curve."""
+        r = self.runs[method]["returns"]
+        r = r if trials is None else r[trials]
+        return float(smooth(r, self.window).std(axis=0, ddof=1).mean())
+
+    def spread_difference(self, a: str, b: str, n_boot: int = 2000, seed: int = 0):
+        """spread(a) - spread(b), with a paired bootstrap (trials resampled) 95% interval."""
+        rng = np.random.default_rng(seed)
+        boots = [self.spread(a, idx) - self.spread(b, idx)
+                 for idx in rng.integers(0, self.trials, size=(n_boot, self.trials))]
+        return self.spread(a) - self.spread(b), *np.quantile(boots, [0.025, 0.975])
+
+    def table(self):
+        """Per method: final return, regret vs the oracle, worse-arm share, settling, spread."""
+        import pandas as pd
+
+        rows = []
+        for m in METHODS:
+            s = self.per_trial(m)
+            row = {"method": m}
+            for key, name in (("final", "final return"), ("regret", "cumulative regret"),
+                              ("worse", "share on worse arm"), ("settle", "episodes to settle")):
+                mean, lo, hi = mean_ci(s[key]) if not np.isnan(s[key]).all() else (np.nan,) * 3
+                row.update({name: mean, f"{name} lo": lo, f"{name} hi": hi})
+            row["spread"] = self.spread(m)
+            rows.append(row)
+        return pd.DataFrame(rows).set_index("method")
+
+    def claims(self):
+        """The paper's claims (and ours) tested with paired 95% intervals over trials."""
+        import pandas as pd
+
+        s = {m: self.per_trial(m) for m in METHODS}
+        rows = []
+
+        def paired(claim, stat, diff, want):
+            m, lo, hi = mean_ci(diff)
+            rows.append({"claim": claim, "statistic": stat, "estimate": m, "lo": lo, "hi": hi,
+                         "holds": bool(hi < 0 if want == "<0" else lo > 0)})
+
+        for other in ("ucb", "direct_imitation"):
+            paired(f"fewer episodes than {other}", "regret(Alg. 1) - regret(other)",
+                   s["causal_ucb"]["regret"] - s[other]["regret"], "<0")
+            paired(f"settles sooner than {other}", "settle(Alg. 1) - settle(other)",
+                   s["causal_ucb"]["settle"] - s[other]["settle"], "<0")
+            est, lo, hi = self.spread_difference("causal_ucb", other)
+            rows.append({"claim": f"less variance than {other}", "statistic": "spread(Alg. 1) - spread(other)",
+                         "estimate": est, "lo": lo, "hi": hi, "holds": bool(hi < 0)})
+        paired("beats direct imitation", "final(Alg. 1) - final(DI)",
+               s["causal_ucb"]["final"] - s["direct_imitation"]["final"], ">0")
+        paired("fewer episodes on the worse arm than ucb", "share(Alg. 1) - share(UCB)",
+               s["causal_ucb"]["worse"] - s["ucb"]["worse"], "<0")
+        paired("improves on the best basis policy", "final(Alg. 1) - max_k start(mu_k)",
+               s["causal_ucb"]["final"] - self.basis_values.max(), ">0")
+        m, lo, hi = mean_ci(s["causal_ucb"]["closure"])
+        rows.append({"claim": "closes half the gap to the oracle", "statistic": "closure fraction",
+                     "estimate": m, "lo": lo, "hi": hi, "holds": bool(m >= 0.5)})
+        return pd.DataFrame(rows).set_index("claim")
+
+    def to_json(self) -> dict:
+        """The --json document (see the issue): returns and arms per trial, per method."""
+        methods = {m: {k: self.runs[m][k].tolist() for k in ("returns", "arms", "evals")} for m in METHODS}
+        return {"profile": self.profile, "episodes": self.episodes, "trials": self.trials,
+                "best_arm": self.best_arm, "oracle_value": self.oracle_value,
+                "basis_values": self.basis_values.tolist(), "direct_imitation_value": self.di_value,
+                "eval_at": self.eval_at.tolist(), "methods": methods}
+
+
+def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle_value: float) -> TransferResult:
+    """Stack the per-trial results of :func:`run_trials` into a :class:`TransferResult`."""
+    runs = {m: {k: np.stack([t[m][k] for t in trials]) for k in trials[0][m]} for m in METHODS}
+    n_eval = runs[METHODS[0]]["evals"].shape[1]
+    return TransferResult(profile, runs, eval_every * np.arange(1, n_eval + 1), float(oracle_value),
+                          np.asarray(ref["basis_values"], float), float(ref["di_value"]))
+
+
+def run_experiment(profile: str | None = None, jobs: int = 1, scheduler: str | None = None,
+                   progress: bool = True, sensitivity_study: bool = True) -> TransferResult:
+    """The whole racing experiment at the profile's budgets (everything cached)."""
+    profile = current(profile)
+    budget = select(BUDGETS, profile)
+    setup = racing_setup(profile)
+    _, oracle_value = load_oracle(profile, progress)
+    ref = reference(setup, budget.pool_per_context)
+    result = collect(profile, run_trials(setup, budget.trials, jobs, scheduler, progress),
+                     setup.eval_every, ref, oracle_value)
+    if sensitivity_study:
+        result.sens = sensitivity(setup, ref["pools"], budget.sensitivity_trials, result.best_arm)
+    return result
+
+
+LABELS = {"causal_ucb": "Algorithm 1 (causal bounds)", "ucb": "UCB without bounds",
+          "direct_imitation": "direct imitation"}
+
+
+def _reference_lines(ax, result: TransferResult) -> None:
+    from .plotting import COLORS
+
+    ax.axhline(result.oracle_value, color=COLORS["oracle"], ls="--", lw=1, label="oracle $\\pi^*$")
+    for k, v in enumerate(result.basis_values):
+        ax.axhline(v, color="0.45", ls=":", lw=1)
+        ax.annotate(f"$\\mu_{k}$ at start", (1.0, v), xycoords=("axes fraction", "data"),
+                    fontsize=8, color="0.35", ha="right", va="bottom")
+
+
+def plot_transfer(result: TransferResult):
+    """Fig. 2b's analogue: per-episode return (smoothed) and evaluated output policy."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import COLORS, mean_band, use_style
+
+    use_style()
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8), sharey=True)
+    x = np.arange(1, result.episodes + 1)
+    for m in METHODS:
+        r = result.runs[m]
+        mean_band(left, x, smooth(r["returns"], result.window), label=LABELS[m], color=COLORS[m])
+        mean_band(right, result.eval_at, r["evals"], label=LABELS[m], color=COLORS[m])
+    for ax in (left, right):
+        _reference_lines(ax, result)
+        ax.set_xlabel("episode")
+    left.set_ylabel("return $V$")
+    left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
+    right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
+    right.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_arm_choice(result: TransferResult):
+    """Share of trials whose episode-i arm is the best basis policy (smoothed)."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import COLORS, mean_band, use_style
+
+    use_style()
+    fig, ax = plt.subplots(figsize=(6.4, 3.2))
+    x = np.arange(1, result.episodes + 1)
+    for m in ("causal_ucb", "ucb"):
+        on_best = (result.runs[m]["arms"] == result.best_arm).astype(float)
+        mean_band(ax, x, smooth(on_best, result.window), label=LABELS[m], color=COLORS[m])
+    ax.set_ylim(0, 1.05)
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"share on $\\mu_{result.best_arm}$ (best)")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def plot_sensitivity(sens):
+    """Worse-arm share against the exploration scale c, one panel per tie rule."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import COLORS, use_style
+
+    use_style()
+    ties = list(dict.fromkeys(sens["tie"]))
+    fig, axes = plt.subplots(1, len(ties), figsize=(3.4 * len(ties), 3.2), sharey=True)
+    for ax, tie in zip(np.atleast_1d(axes), ties):
+        for m in ("causal_ucb", "ucb"):
+            d = sens[(sens["tie"] == tie) & (sens["method"] == m)]
+            ax.errorbar(d["scale"], d["share"], yerr=[d["share"] - d["lo"], d["hi"] - d["share"]],
+                        marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
+        ax.set_xscale("log")
+        ax.set_xlabel("$c$ in $f(i) = c \\log i$")
+        ax.set_title(f"ties: {tie}", fontsize=10)
+    np.atleast_1d(axes)[0].set_ylabel("share of episodes on the worse arm")
+    np.atleast_1d(axes)[0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _figure_paths(args) -> dict[str, Path]:
+    if args.json:
+        base = Path(args.json)
+        return {n: base.with_name(f"{base.stem}-{n}.png") for n in ("fig2b", "arms", "sensitivity")}
+    folder = artifacts.cache_root() / f"transfer-figures-{current(args.profile)}"
+    folder.mkdir(exist_ok=True)
+    return {n: folder / f"{n}.png" for n in ("fig2b", "arms", "sensitivity")}
+
+
+def run_oracle(args) -> int:
+    """``python -m companion oracle``: train (or load) the oracle and print its value."""
+    _, value = load_oracle(args.profile)
+    budget = select(BUDGETS, args.profile)
+    print(f"oracle: context-unaware PPO, {budget.oracle_steps} steps, mixed value {value:.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"profile": current(args.profile), "steps": budget.oracle_steps,
+                                               "oracle_value": value}, indent=1))
+    return 0
+
+
+def run_transfer(args) -> int:
+    """``python -m companion transfer``: the whole experiment, its table, claims and figures."""
+    import pandas as pd
+
+    result = run_experiment(args.profile, jobs=args.jobs, scheduler=args.scheduler)
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.precision", 3):
+        print(result.table())
+        print(result.claims())
+    for name, path in _figure_paths(args).items():
+        fig = {"fig2b": plot_transfer, "arms": plot_arm_choice}.get(name, lambda r: plot_sensitivity(r.sens))(result)
+        fig.savefig(path, dpi=120)
+        print(f"figure: {path}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(result.to_json()))
+        print(f"json: {args.json}")
+    return 0
