@@ -170,7 +170,7 @@ def test_trial_is_reproducible_and_methods_share_contexts():
     setup = stand_in_setup(episodes=12, eval_every=6)
     a, b = transfer.run_trial(setup, 1), transfer.run_trial(setup, 1)
     for m in transfer.METHODS:
-        for k in a[m]:
+        for k in set(a[m]) - {"seconds"}:  # everything but the wall-clock
             assert np.array_equal(a[m][k], b[m][k]), (m, k)
     assert np.array_equal(a["ucb"]["contexts"], a["direct_imitation"]["contexts"])
     assert not np.array_equal(a["ucb"]["contexts"], transfer.run_trial(setup, 2)["ucb"]["contexts"])
@@ -258,3 +258,11 @@ def test_sensitivity_on_frozen_arms_prefers_causal_ties():
     assert share["causal_ucb"] < share["ucb"]
     arm = transfer.PoolArm(pools[0], 0)
     assert arm.run_episode(None, 4, 1).value == pools[0, 1, 4 % 3] and arm.observe(None) is None
+
+
+def test_numpy_actor_matches_sb3():
+    from companion.finetune import action_probs, actor
+
+    policy = make_model(stand_in_env(), KWARGS, stand_in_policy(3, 0), 1e-4, 0).policy
+    obs = np.random.default_rng(0).uniform(-1, 1, (7, 4)).astype(np.float32)
+    assert np.allclose(actor(policy)(obs), action_probs(policy, obs), atol=1e-6)

@@ -114,6 +114,40 @@ def action_probs(policy: ActorCriticPolicy, obs: np.ndarray) -> np.ndarray:
         return dist.distribution.probs.numpy().astype(float)
 
 
+_ACTIVATIONS = {torch.nn.Tanh: np.tanh, torch.nn.ReLU: lambda x: np.maximum(x, 0.0)}
+
+
+def actor(policy: ActorCriticPolicy) -> Callable[[np.ndarray], np.ndarray]:
+    """A NumPy copy of the policy's actor, obs (n, d) -> pi(. | s) (n, n_actions).
+
+    SB3's ``get_distribution`` costs about 0.4 ms a call on this machine, a NumPy pass
+    through the same weights about 0.03 ms, and a rollout calls it at every step. Falls
+    back to :func:`action_probs` for anything but an MLP of Linear/Tanh/ReLU layers on
+    flat observations. The copy is a snapshot: take a new one after an update.
+    """
+    layers = []
+    if type(policy.features_extractor).__name__ == "FlattenExtractor":
+        for module in [*policy.mlp_extractor.policy_net, policy.action_net]:
+            if isinstance(module, torch.nn.Linear):
+                layers.append((module.weight.detach().numpy().T.astype(float),
+                               module.bias.detach().numpy().astype(float)))
+            elif type(module) in _ACTIVATIONS:
+                layers.append(_ACTIVATIONS[type(module)])
+            else:
+                return lambda obs: action_probs(policy, obs)
+    else:
+        return lambda obs: action_probs(policy, obs)
+
+    def probs(obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=float).reshape(len(obs), -1)
+        for layer in layers:
+            x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
+        x = np.exp(x - x.max(axis=1, keepdims=True))
+        return x / x.sum(axis=1, keepdims=True)
+
+    return probs
+
+
 def sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row of ``probs`` by inverse CDF with ``rng`` (seeded, torch-free)."""
     cdf = np.cumsum(probs, axis=1)
@@ -158,8 +192,9 @@ class OnlineLearner:
         obs, info = env.reset(seed=int(seed), options={"context": int(context)})
         rows, acts, logps, rews = [], [], [], []
         terminated = truncated = False
+        pi = actor(self.policy)
         while not (terminated or truncated):
-            p = action_probs(self.policy, obs[None])
+            p = pi(obs[None])
             a = int(sample(p, self.rng)[0])
             rows.append(obs)
             acts.append(a)
@@ -274,9 +309,10 @@ class Evaluator:
         value = np.zeros(len(self.envs))
         discount = np.ones(len(self.envs))
         alive = np.ones(len(self.envs), dtype=bool)
+        pi = actor(policy)
         while alive.any():
             idx = np.flatnonzero(alive)
-            actions = sample(action_probs(policy, obs[idx]), rng)
+            actions = sample(pi(obs[idx]), rng)
             for j, a in zip(idx, actions):
                 o, r, term, trunc, _ = self.envs[j].step(int(a))
                 obs[j] = o

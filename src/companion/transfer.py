@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -182,8 +183,10 @@ def run_trial(setup: Setup, trial: int) -> dict[str, dict[str, np.ndarray]]:
     episodes = schedule(trial, setup.episodes, setup.p_context)
     out = {}
     for m, method in enumerate(setup.methods):
+        start = time.perf_counter()
         arms, bandit = method_arms(setup, method, env, seed=1000 * trial + m)
         out[method] = algorithm1(arms, bandit, env, episodes, evaluate, setup.eval_every)
+        out[method]["seconds"] = np.array(time.perf_counter() - start)
     return out
 
 
@@ -224,23 +227,23 @@ def _execute(setup: Setup, trials: Sequence[int], jobs: int,
             yield _tagged(setup, t)
 
 
-def run_trials(setup: Setup, trials: int, jobs: int = 1, scheduler: str | None = None,
+def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int = 1, scheduler: str | None = None,
                progress: bool = True) -> list[dict]:
-    """Trials ``0..trials-1`` of ``setup``; each cached on arrival, so a rerun resumes."""
+    """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival."""
     if jobs < 1:
         raise ValueError(f"jobs={jobs} must be >= 1")
     from tqdm.auto import tqdm
 
-    params = [{**setup.params(), "trial": t} for t in range(trials)]
-    todo = [t for t in range(trials)
-            if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
-    with tqdm(total=trials, initial=trials - len(todo), desc="transfer trials",
+    trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
+    params = {t: {**setup.params(), "trial": t} for t in trials}
+    todo = [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
+    with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
               disable=not progress) as bar:
         for t, result in _execute(setup, todo, jobs, scheduler):
             artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False)
             bar.update()
     return [artifacts.cached(STAGE, params[t], lambda f, t=t: _save(run_trial(setup, t), f),
-                             _load, verbose=False) for t in range(trials)]
+                             _load, verbose=False) for t in trials]
 
 
 # ---------------------------------------------------------------------------------------
@@ -259,6 +262,16 @@ def racing_setup(profile: str | None = None, **overrides) -> Setup:
                  eval_per_context=budget.eval_per_context, **overrides)
 
 
+def oracle_params(profile: str | None = None) -> dict:
+    """What determines the oracle (its cache key)."""
+    from .basis import load_basis
+
+    budget, b = select(BUDGETS, profile), load_basis(profile)
+    return {"env": ENV_ID, "p_straight": P_STRAIGHT, "steps": budget.oracle_steps, "seed": SEED,
+            "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
+            "eval_per_context": budget.eval_per_context}
+
+
 def load_oracle(profile: str | None = None, progress: bool = True):
     """The context-unaware PPO oracle (cached) and its mixed value on the evaluation seeds.
 
@@ -272,19 +285,18 @@ def load_oracle(profile: str | None = None, progress: bool = True):
     from .basis import load_basis
 
     budget, b = select(BUDGETS, profile), load_basis(profile)
-    params = {"env": ENV_ID, "p_straight": P_STRAIGHT, "steps": budget.oracle_steps, "seed": SEED,
-              "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
-              "eval_per_context": budget.eval_per_context}
+    params = oracle_params(profile)
 
     def build(folder: Path) -> None:
         torch.set_num_threads(1)
+        start = time.perf_counter()
         venv = make_vec_env(racing_env, n_envs=8, seed=SEED)
         model = PPO("MlpPolicy", venv, policy_kwargs=dict(b.policy_kwargs), n_steps=256, batch_size=256,
                     gamma=b.gamma, seed=SEED, device="cpu", verbose=0)
         model.learn(budget.oracle_steps, progress_bar=False, callback=_TqdmCallback(budget.oracle_steps, progress))
         model.save(folder / "oracle.zip")
         value = Evaluator(racing_env, (P_STRAIGHT, 1 - P_STRAIGHT), budget.eval_per_context, b.gamma)(model.policy)
-        (folder / "value.json").write_text(json.dumps({"value": value}))
+        (folder / "value.json").write_text(json.dumps({"value": value, "seconds": time.perf_counter() - start}))
 
     def load(folder: Path):
         policy = PPO.load(folder / "oracle.zip", device="cpu").policy
