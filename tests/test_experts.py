@@ -8,25 +8,27 @@ solved by PPO in a few thousand steps, so these tests run in seconds.
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import sys
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
-from companion import experts
+from companion import basis, experts
 
 GAMMA = 0.99
 R_FINISH, R_CONTACT, R_STEP, MAX_STEPS = 1.0, -0.08, -0.003, 30   # read by basis.return_range
 STAND_IN = "companion_test/StandIn-v0"
 TINY = experts.ExpertBudget(timesteps=(2048, 2048), eval_episodes=20, min_finish_rate=0.9, n_episodes=40, seed=3)
-TINY_PPO = dict(n_steps=256, batch_size=64, n_epochs=4, learning_rate=3e-3)
+TINY_PPO = dict(n_steps=128, batch_size=64, n_epochs=10, learning_rate=1e-2)
 
 
 class StandIn(gym.Env):
-    """Six cells to the finish. On track 0 action 1 moves on; on track 1 actions 3 and 4
-    alternate. A wrong action is a contact (-0.08, no progress); 6 contacts end the
-    episode. Observation: progress, step parity, a track cue, noise."""
+    """Six cells to the finish. On track 0 action 1 moves on, on track 1 action 3. Any
+    other action is a contact (-0.08, no progress); 6 contacts end the episode.
+    Observation: progress, step parity, a noisy track cue, noise."""
 
     def __init__(self, p_straight: float = 0.7, render_mode=None):
         self.p_straight = p_straight
@@ -46,7 +48,7 @@ class StandIn(gym.Env):
         return self._obs(), {"context": self.context}
 
     def step(self, action):
-        good = (action == 1) if self.context == 0 else (action == 3 + self.x % 2)
+        good = action == (1 if self.context == 0 else 3)
         self.t += 1
         if good:
             self.x += 1
@@ -62,11 +64,41 @@ if STAND_IN not in gym.registry:
     gym.register(STAND_IN, entry_point=StandIn)
 
 
+TINY_BASIS = basis.BasisBudget(bc_epochs=10, track_episodes=5, n_eval_episodes=60, seed=1)
+
+
+_BUILT: list = []
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory):
+    """One cache with the whole stand-in pipeline built (experts -> dataset -> basis -> table).
+
+    test_basis.py imports this fixture, which makes a second fixture definition: the
+    memo lets both share one build."""
+    if _BUILT:
+        return _BUILT[0]
+    root = tmp_path_factory.mktemp("built")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("COMPANION_CACHE", str(root))
+        mp.setattr(experts, "PPO_KWARGS", TINY_PPO)
+        basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    _BUILT.append(root)
+    return root
+
+
 @pytest.fixture
-def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
+def cache(built, tmp_path, monkeypatch):
+    """A private copy of the built cache, in force for one test."""
+    root = tmp_path / "cache"
+    shutil.copytree(built, root)
+    monkeypatch.setenv("COMPANION_CACHE", str(root))
     monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
-    return tmp_path
+    return root
+
+
+def _folders(root, stage):
+    return sorted(p.name for p in root.iterdir() if p.name.startswith(stage + "-"))
 
 
 def test_dataset_has_no_context_field(cache):
@@ -75,8 +107,77 @@ def test_dataset_has_no_context_field(cache):
     assert names == {"observations", "actions", "rewards", "returns", "gamma"}
     assert not any("context" in n or n == "u" for n in names)
     assert len(data) == TINY.n_episodes
+    z = np.load(cache / _folders(cache, "dataset")[0] / "dataset.npz")
+    assert not any("context" in k for k in z.files)            # nor does the file the learner reads
     hidden = experts.load_hidden_contexts(budget=TINY, env_id=STAND_IN)
-    assert hidden.shape == (TINY.n_episodes,) and set(np.unique(hidden)) <= {0, 1}
+    assert hidden.shape == (TINY.n_episodes,) and set(np.unique(hidden)) == {0, 1}
     # V_i is the discounted sum of the recorded rewards
     for r, v in zip(data.rewards, data.returns):
         assert v == pytest.approx(np.sum(r * GAMMA ** np.arange(len(r))))
+
+
+def test_same_seed_same_expert_weights():
+    kw = dict(context=1, timesteps=512, seed=5, env_id=STAND_IN, ppo_kwargs=TINY_PPO)
+    (a, curve_a), (b, curve_b) = experts.train_expert(**kw), experts.train_expert(**kw)
+    sa, sb = a.policy.state_dict(), b.policy.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    np.testing.assert_array_equal(curve_a, curve_b)
+    c, _ = experts.train_expert(**(kw | {"seed": 6}))
+    assert not all(torch.equal(sa[k], c.policy.state_dict()[k]) for k in sa)
+
+
+def test_changed_parameter_rebuilds_only_what_depends_on_it(cache):
+    more = experts.load_dataset(budget=dataclasses.replace(TINY, n_episodes=50), env_id=STAND_IN)
+    assert len(more) == 50
+    assert len(_folders(cache, "dataset")) == 2
+    assert len(_folders(cache, "experts")) == 1      # the experts do not depend on n_episodes
+    key = experts.artifacts.artifact_key
+    assert key(experts._params(TINY, STAND_IN)) != key(experts._params(dataclasses.replace(TINY, seed=4), STAND_IN))
+    assert key(experts._params(TINY, STAND_IN)) != key(
+        experts._params(dataclasses.replace(TINY, timesteps=(2048, 4096)), STAND_IN))
+
+
+def test_damaged_file_is_rebuilt_not_used(cache):
+    data = experts.load_dataset(budget=TINY, env_id=STAND_IN)
+    (folder,) = _folders(cache, "dataset")
+    with open(cache / folder / "dataset.npz", "r+b") as f:
+        f.seek(100)
+        f.write(b"\x00garbage\x00")
+    again = experts.load_dataset(budget=TINY, env_id=STAND_IN)
+    np.testing.assert_array_equal(again.returns, data.returns)
+    assert (cache / folder / "dataset.npz").read_bytes().find(b"\x00garbage\x00") < 0
+
+
+def test_environment_change_changes_the_key(monkeypatch):
+    before = experts.env_fingerprint(STAND_IN)
+    monkeypatch.setattr(sys.modules[StandIn.__module__], "ENV_VERSION", "v1", raising=False)
+    assert experts.env_fingerprint(STAND_IN) != before
+
+
+def test_unreliable_expert_raises(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
+    monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
+    weak = dataclasses.replace(TINY, timesteps=(128, 128), eval_episodes=5, min_finish_rate=1.0)
+    with pytest.raises(experts.ExpertUnreliable, match="U=0"):
+        experts.load_experts(budget=weak, env_id=STAND_IN)
+
+
+def _uniform(obs):
+    return np.full((len(obs), 5), 0.2)
+
+
+def test_simulate_does_not_depend_on_batching():
+    a = experts.simulate(_uniform, STAND_IN, 30, seed=2, n_envs=1, keep=True)
+    b = experts.simulate(_uniform, STAND_IN, 30, seed=2, n_envs=7, keep=True)
+    np.testing.assert_array_equal(a.returns, b.returns)
+    assert all(np.array_equal(x, y) for x, y in zip(a.actions, b.actions))
+    c = experts.simulate(_uniform, STAND_IN, 30, seed=3)
+    assert not np.array_equal(a.returns, c.returns)
+
+
+def test_simulate_forces_or_draws_the_context():
+    forced = experts.simulate(_uniform, STAND_IN, 50, seed=0, context=1)
+    assert np.all(forced.contexts == 1)
+    drawn = experts.simulate(_uniform, STAND_IN, 2000, seed=0)
+    # P(U = 0) = 0.7: 2000 draws put the share within 4 standard errors (0.041)
+    assert abs(np.mean(drawn.contexts == 0) - experts.P_STRAIGHT) < 0.041
