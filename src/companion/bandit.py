@@ -39,7 +39,7 @@ class BanditBudget:
     """rounds ``T`` per run"""
 
 
-BUDGETS = {"ci": BanditBudget(records=2_000, interventions=2_000, random_models=1_000, seeds=20, horizon=2_000),
+BUDGETS = {"ci": BanditBudget(records=2_000, interventions=2_000, random_models=1_000, seeds=20, horizon=10_000),
            "full": BanditBudget(records=100_000, interventions=100_000, random_models=10_000,
                                 seeds=100, horizon=10_000)}
 
@@ -50,7 +50,7 @@ def budget(profile: str | None = None) -> BanditBudget:
 
 
 def _prob(name: str, x: np.ndarray, axis: int = -1) -> None:
-    bad = np.argwhere(~np.isfinite(x) | (x < 0) | (x > 1))
+    bad = np.argwhere(~np.isfinite(x) | (x < 0) | (x > 1 + 1e-9))
     if len(bad):
         i = tuple(int(j) for j in bad[0])
         raise ValueError(f"{name}{list(i)}={x[i]} is not a probability")

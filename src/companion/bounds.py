@@ -125,9 +125,10 @@ def bounds_from_probabilities(p, empirical_mean, v_min: float, v_max: float,
     mean = np.asarray(empirical_mean, dtype=float)
     if p.ndim != 1 or p.size == 0 or mean.shape != p.shape:
         raise ValueError(f"p has shape {p.shape} and empirical_mean {mean.shape}: need equal 1-D")
-    bad = np.flatnonzero(~np.isfinite(p) | (p < 0) | (p > 1))
+    bad = np.flatnonzero(~np.isfinite(p) | (p < 0) | (p > 1 + 1e-9))
     if len(bad):
         raise ValueError(f"p[{bad[0]}]={p[bad[0]]} is not a probability")
+    p = np.minimum(p, 1.0)  # rounding of sums of products can give 1 + 1e-16
     if not np.isclose(p.sum(), 1.0, rtol=0, atol=1e-9):
         raise ValueError(f"p sums to {p.sum()}, not 1")
     seen = p > 0

@@ -111,6 +111,7 @@ def plot_observed_vs_interventional(ax: Axes, model) -> None:
         bars = ax.bar(arms + shift, values, width=0.34, label=label, color=color)
         ax.bar_label(bars, fmt="%.4g", fontsize=9)
     ax.set_xticks(arms, [f"a={a}" for a in arms])
+    ax.set_ylim(0, 1.3 * np.nanmax(ax.get_ylim()))
     ax.set_ylabel("mean reward")
     ax.legend(loc="upper right")
 
@@ -155,6 +156,7 @@ def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float 
     ax.set_title(f"P(U=0)={p0:.2f}, expert accuracy={accuracy:.2f}: eq. (3)'s assumption {holds}",
                  fontsize=9)
     ax.set_ylabel("reward")
+    ax.set_ylim(v_min - 0.03 * (v_max - v_min), v_max + 0.03 * (v_max - v_min))
     fig.tight_layout()
     return fig
 
