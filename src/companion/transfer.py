@@ -65,8 +65,18 @@ BUDGETS = {
                            oracle_steps=1_000_000, sensitivity_trials=200, pool_per_context=200),
 }
 
-SCHEME = Finetune()
-"""The online-improvement scheme of line 6 (chosen by benchmarks/search_finetune.py)."""
+SCHEMES = {
+    "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
+    "tiny-lr": Finetune(lr=1e-5, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
+    "replay": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
+    "replay+anchor": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256,
+                              critic_warmup=8, anchor=0.1),
+}
+"""The fine-tuning schemes of the search (:func:`finetune_search`): SB3's PPO defaults on
+one episode at a time (the probe's failure), the same with a tiny step, and PPO with a
+replay of recent episodes and a warmed critic, without and with a pull toward pi_BC."""
+SCHEME = SCHEMES["replay"]
+"""The online-improvement scheme of line 6 in the headline runs (chosen by the search)."""
 
 
 def racing_env() -> gym.Env:
@@ -270,6 +280,35 @@ def oracle_params(profile: str | None = None) -> dict:
     return {"env": ENV_ID, "p_straight": P_STRAIGHT, "steps": budget.oracle_steps, "seed": SEED,
             "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
             "eval_per_context": budget.eval_per_context}
+
+
+def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int = 1,
+                    schemes: dict[str, Finetune] | None = None, progress: bool = True):
+    """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
+
+    Trials ``100..100+seeds-1``: not the headline trials' seeds. :returns: a DataFrame
+    per scheme (start value, final value and its CI, gap to the oracle closed) and the
+    evaluation curves, ``{name: (trials, checkpoints)}``.
+    """
+    import pandas as pd
+
+    profile = current(profile)
+    base = racing_setup(profile)
+    ref = reference(base, select(BUDGETS, profile).pool_per_context)
+    _, oracle_value = load_oracle(profile, progress)
+    best = int(np.argmax(ref["basis_values"]))
+    start = float(ref["basis_values"][best])
+    rows, curves = [], {}
+    for name, scheme in (schemes or SCHEMES).items():
+        setup = replace(base, scheme=scheme, methods=("direct_imitation",),
+                        direct_imitation=base.policies[best])
+        runs = run_trials(setup, range(100, 100 + seeds), jobs=jobs, progress=progress)
+        curves[name] = np.stack([r["direct_imitation"]["evals"] for r in runs])
+        m, lo, hi = mean_ci(curves[name][:, -1])
+        rows.append({"scheme": name, "start": start, "final": m, "lo": lo, "hi": hi,
+                     "gap closed": (m - start) / (oracle_value - start),
+                     "seconds per run": float(np.mean([r["direct_imitation"]["seconds"] for r in runs]))})
+    return pd.DataFrame(rows).set_index("scheme"), curves
 
 
 def load_oracle(profile: str | None = None, progress: bool = True):

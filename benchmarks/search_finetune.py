@@ -1,0 +1,48 @@
+"""The fine-tuning search (issue 6, item 3): what each online-improvement scheme gives.
+
+Usage::
+
+    .venv/bin/python benchmarks/search_finetune.py [--profile full] [--seeds 3] [--jobs 2]
+
+Each scheme of ``companion.transfer.SCHEMES`` fine-tunes the best basis policy alone
+(one arm, no bandit) for the profile's E episodes on ``--seeds`` trials whose seeds are
+not the headline trials'; the output policy is evaluated every M episodes on the fixed
+evaluation seeds. Printed: the start value, the final value with its 95% CI, the share
+of the gap to the oracle closed, and the mean evaluation curve. Runs are cached, so a
+rerun prints at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--profile", default="full", choices=("ci", "full"))
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--jobs", type=int, default=2)
+    args = p.parse_args(argv)
+    os.environ["COMPANION_PROFILE"] = args.profile
+
+    import pandas as pd
+
+    from companion import transfer
+
+    table, curves = transfer.finetune_search(args.profile, seeds=args.seeds, jobs=args.jobs)
+    _, oracle_value = transfer.load_oracle(args.profile)
+    with pd.option_context("display.width", 160, "display.precision", 3):
+        print(f"oracle value {oracle_value:.3f}")
+        print(table)
+    for name, c in curves.items():
+        print(f"{name:>14s}: " + " ".join(f"{v:6.3f}" for v in c.mean(axis=0)))
+    print("(mean evaluation curve, one value every M episodes; sd across seeds at the end: "
+          + ", ".join(f"{n} {np.std(c[:, -1], ddof=1):.3f}" for n, c in curves.items()) + ")")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
