@@ -9,7 +9,7 @@ PY       := $(VENV)/bin/python
 PIP_ARGS ?=
 STAMP    := $(VENV)/.installed
 
-.PHONY: book test venv clean clean-cache
+.PHONY: book test venv browser-deps clean clean-cache
 
 venv: $(STAMP)
 
@@ -25,10 +25,17 @@ book: $(STAMP)
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
 
-test: $(STAMP)
+# Debian's chromium + chromedriver for the browser test (needs root or sudo when missing)
+browser-deps:
+	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium chromium-driver >/dev/null; }
+
+test: $(STAMP) browser-deps
 	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(PY) -m pytest -q
 	rm -rf .test_build
 	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output .test_build .
+	BOOK_HTML=.test_build/_build/html $(PY) -m pytest -q tests/browser
 
 clean:
 	rm -rf _build .test_build

@@ -30,9 +30,22 @@ parse:
     - deflist
 
 sphinx:
+  local_extensions:
+    companion_assets: book/_ext
   config:
+    # offline: MathJax is vendored too (book/_static/mathjax/NOTICE.md)
+    mathjax_path: mathjax/tex-chtml.js
+    html_context:
+      default_mode: light
     nb_execution_raise_on_error: true
     nb_execution_show_tb: true
     bibtex_reference_style: author_year
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
+    html_static_path: ["book/_static"]
+    # ipywidgets offline: require.js and the widget manager are vendored (see book/_static/widgets/NOTICE.md)
+    nb_ipywidgets_js:
+      widgets/require.js: {}
+      widgets/assets-path.js: {}
+      widgets/embed-amd.js:
+        data-jupyter-widgets-cdn: ""
