@@ -130,7 +130,7 @@ def test_eq2_always_contains_the_true_effect(m):
 
 
 @settings(max_examples=300, deadline=None)
-@given(models())
+@given(st.one_of(models(), models(optimal_expert=True)))
 def test_eq3_holds_when_its_assumption_holds(m):
     assume(m.expert_optimal())
     truth = m.interventional_means()
