@@ -367,6 +367,101 @@ def table2(profile: str | None = None, *, expert_budget=None, budget: BasisBudge
                             verbose=False)
 
 
+# ---------------------------------------------------------------- figures and the printed table
+PAPER_TABLE2 = {"empirical_mean": (0.479, 0.244), "true_value": (-0.10, 0.22), "lower": (-0.89, -2.69),
+                "upper": (0.407, 0.407)}
+"""The paper's Table 2 as printed (quoted, not computed): rows mu_0, mu_1."""
+
+
+def plot_explained_variance(ax, c: Clustering, n: int = MAX_COMPONENTS) -> None:
+    """Explained-variance ratio per principal component, with the eigengap that sets K."""
+    ev = c.explained[:n]
+    ax.bar(np.arange(1, len(ev) + 1), ev, color="0.6", label="explained variance ratio")
+    ax.plot(np.arange(1, len(ev) + 1), np.cumsum(ev), "o-", color="tab:blue", ms=3, label="cumulative")
+    ax.axvline(c.k - 0.5, color="tab:red", ls="--", lw=1, label=f"largest gap: K - 1 = {c.k - 1}")
+    ax.set_xlabel("principal component")
+    ax.set_ylim(0, 1.02)
+    ax.legend(loc="center right")
+
+
+def plot_clusters(ax, c: Clustering, hidden: np.ndarray | None = None) -> None:
+    """Records in the plane of the first two principal components, coloured by cluster
+    (arm); ``hidden`` (diagnostic only) marks each record's true U by its marker."""
+    for j in range(c.k):
+        for u, marker in ((0, "o"), (1, "x")) if hidden is not None else ((None, "o"),):
+            sel = (c.labels == j) if u is None else (c.labels == j) & (hidden == u)
+            if not sel.any():
+                continue
+            lab = f"cluster {j} (mu_{j})" + ("" if u is None else f", U={u}")
+            ax.scatter(*c.scores[sel].T, s=14, marker=marker, color=f"C{j}", alpha=0.7, label=lab,
+                       facecolors="none" if marker == "o" else None)
+    ax.set_xlabel("PC 1")
+    ax.set_ylabel("PC 2")
+    ax.legend(fontsize=8)
+
+
+def plot_table2(ax, t: Table2) -> None:
+    """Per arm: the interval [l_k, h_k] of eq. (2) (thin) and of eq. (3) (thick), the observed
+    mean E[V|mu_k] (open circle) and the simulated E[V|do(mu_k)] +- 2 SE (red)."""
+    for k in range(len(t.p)):
+        first = k == 0
+        ax.plot([k - 0.15] * 2, [t.lower2[k], t.upper2[k]], color="0.6", lw=2,
+                label="$[l_k, h_k]$, eq. (2)" if first else None)
+        ax.plot([k] * 2, [t.lower[k], t.upper[k]], color="black", lw=5, alpha=0.5,
+                label="$[l_k, h_k]$, eq. (3)" if first else None)
+        ax.plot(k + 0.15, t.empirical_mean[k], "o", mfc="white", color="tab:blue",
+                label="$E[V|\\mu_k]$ (data)" if first else None)
+        ax.errorbar(k + 0.15, t.true_value[k], yerr=2 * t.true_value_se[k], fmt="o", color="tab:red",
+                    capsize=3, label="$E[V|do(\\mu_k)]$ $\\pm$ 2 SE" if first else None)
+    ax.set_xticks(range(len(t.p)), [f"$\\mu_{k}$" for k in range(len(t.p))])
+    ax.set_xlim(-0.6, len(t.p) - 0.4)
+    ax.set_ylabel("return V")
+    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5))
+
+
+def table2_frame(t: Table2, paper: bool = True):
+    """Our Table 2 as a pandas DataFrame, with the paper's printed rows beside (quoted)."""
+    import pandas as pd
+
+    rows = {}
+    for k in range(len(t.p)):
+        rows[f"mu_{k} (ours)"] = {"P(mu_k)": t.p[k], "E[V|mu_k]": t.empirical_mean[k],
+                                  "E[V|do(mu_k)]": t.true_value[k], "SE": t.true_value_se[k],
+                                  "l_k": t.lower[k], "h_k eq. (3)": t.upper[k], "h_k eq. (2)": t.upper2[k]}
+        if paper and k < 2:
+            q = PAPER_TABLE2
+            rows[f"mu_{k} (paper, quoted)"] = {"E[V|mu_k]": q["empirical_mean"][k], "E[V|do(mu_k)]": q["true_value"][k],
+                                               "l_k": q["lower"][k], "h_k eq. (3)": q["upper"][k]}
+    return pd.DataFrame(rows).T.round(3).fillna("")
+
+
+def clone_report_frame(b: Basis):
+    """Held-out action accuracy and return per track (finish rate) of every clone and expert."""
+    import pandas as pd
+
+    rows = {}
+    for name, per_track in b.track_returns.items():
+        test, train = b.accuracy.get(name, [float("nan")] * 2)
+        rows[name] = {"held-out accuracy": test, "train accuracy": train,
+                      **{f"V, {experts.TRACK_NAMES[u]}": v for u, (v, _) in enumerate(per_track)},
+                      **{f"finish, {experts.TRACK_NAMES[u]}": f for u, (_, f) in enumerate(per_track)}}
+    return pd.DataFrame(rows).T.round(3).fillna("")
+
+
+def range_comparison(b: Basis, t: Table2, ranges: dict[str, tuple[float, float]]):
+    """Theorem 1's bounds under several choices of (V_l, V_u), and whether each choice's
+    eq. (2) bounds contain the simulated true values."""
+    import pandas as pd
+
+    rows = {}
+    for name, (lo, hi) in ranges.items():
+        lower, upper2 = causal_bounds(b.labels, b.returns, lo, hi, b.k, expert_optimal=False)
+        rows[name] = {"V_l": lo, "V_u": hi, **{f"l_{k}": lower[k] for k in range(b.k)},
+                      **{f"h_{k} eq. (2)": upper2[k] for k in range(b.k)},
+                      "bounds hold": bool(np.all((lower <= t.true_value) & (t.true_value <= upper2)))}
+    return pd.DataFrame(rows).T.infer_objects().round(3)
+
+
 # ---------------------------------------------------------------- command line
 def run_basis(args) -> int:
     """``python -m companion basis``: cluster tau_D and clone the basis policies."""

@@ -387,6 +387,50 @@ def load_hidden_contexts(profile: str | None = None, *, budget: ExpertBudget | N
     return np.load(_dataset_folder(profile, budget, env_id) / "hidden_contexts.npy")
 
 
+# ---------------------------------------------------------------- figures
+TRACK_NAMES = {0: "straight", 1: "curved"}
+
+
+def plot_learning_curves(ax, curves: dict[int, np.ndarray], window: int = 25) -> None:
+    """Each expert's training returns V against PPO timesteps (dots), with a running mean."""
+    for u, c in curves.items():
+        t, v = c[:, 0], c[:, 1]
+        w = max(1, min(window, len(v)))
+        (line,) = ax.plot(t[w - 1:], np.convolve(v, np.ones(w) / w, mode="valid"), lw=1.6,
+                          label=f"expert U={u} ({TRACK_NAMES[u]} track)")
+        ax.plot(t, v, ".", ms=1.5, alpha=0.2, color=line.get_color())
+    ax.set_xlabel("PPO timesteps on its own track")
+    ax.set_ylabel(f"episode return V (mean of {window})")
+    ax.legend()
+
+
+def driver(policy, seed: int, sample: bool = True):
+    """``obs -> action`` of an SB3 policy or PPO model, sampling from its own generator."""
+    probs, rng = policy_probs(policy), np.random.default_rng(seed)
+
+    def act(obs: np.ndarray) -> int:
+        p = probs(obs[None])[0]
+        return int(rng.choice(len(p), p=p / p.sum())) if sample else int(np.argmax(p))
+    return act
+
+
+def draw_driven(axes, policies: dict, episodes: int = 3, seed: int = 0, env_id: str = ENV_ID) -> None:
+    """Drive each of ``policies`` (name -> policy) ``episodes`` times on each track (U forced,
+    for the figure) and draw the car's path on ``axes[u]`` with racing.draw_track."""
+    from matplotlib.lines import Line2D
+
+    from . import racing
+
+    env, colors = gym.make(env_id), [f"C{j}" for j in range(len(policies))]
+    for u, ax in zip((0, 1), axes):
+        racing.draw_track(ax, u, title=f"U={u}: {TRACK_NAMES[u]} track")
+        for (name, pol), col in zip(policies.items(), colors):
+            eps = [racing.rollout(env, driver(pol, seed + i), seed + i, context=u) for i in range(episodes)]
+            racing.draw_track(ax, u, eps, color=col, alpha=0.8)
+    axes[-1].legend([Line2D([], [], color=c) for c in colors], list(policies), loc="center left",
+                    bbox_to_anchor=(1.0, 0.5))
+
+
 # ---------------------------------------------------------------- command line
 def run_experts(args) -> int:
     """``python -m companion experts``: train (or load) both experts, print the check."""
