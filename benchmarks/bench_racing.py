@@ -1,0 +1,97 @@
+"""Speed of the racing environment (prints figures; not a timed test).
+
+Measures, in one process with uniformly random actions:
+
+1. steps per second of the bare ``ContextRacingEnv`` and of ``gym.make(...)`` (which adds
+   gymnasium's order-enforcing, checker and time-limit wrappers), resets included;
+2. the bare pymunk work one step is made of, replayed on the same poses: setting the
+   car's pose, one shape query for contacts (the environment detects contacts with a
+   query rather than ``Space.step``: the car is kinematic and nothing is integrated) and
+   three ray (segment) queries; for reference also the cost of a ``Space.step``;
+3. the ratio of (1) to (2): how much the Python around pymunk costs.
+
+    .venv/bin/python benchmarks/bench_racing.py [--steps 200000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import gymnasium as gym
+import numpy as np
+
+from companion import racing
+
+
+def env_rate(env, actions: np.ndarray, seed: int = 0) -> tuple[float, list]:
+    """Steps per second of ``env`` driven by ``actions``; also the poses it visited."""
+    base = env.unwrapped
+    poses, u = [], 0
+    env.reset(seed=seed, options={"context": u})
+    t = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            u = 1 - u
+            env.reset(options={"context": u})
+    dt = time.perf_counter() - t
+    # replay once more, recording the poses (outside the timed loop)
+    env.reset(seed=seed, options={"context": 0})
+    u = 0
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        x, y, th, _ = base._pose
+        poses.append((base.context, x, y, math.pi / 2 + th))
+        if term or trunc:
+            u = 1 - u
+            env.reset(options={"context": u})
+    return len(actions) / dt, poses
+
+
+def bare_rate(poses: list) -> tuple[float, float]:
+    """Steps per second of the pymunk calls alone (pose, shape query, three rays); Space.step."""
+    env = racing.ContextRacingEnv()
+    car, shape, f = env._car, env._shape, env._filter
+    spaces = env._spaces
+    angles = (racing.RAY_ANGLE, 0.0, -racing.RAY_ANGLE)
+    rng = racing.RAY_RANGE
+    t = time.perf_counter()
+    for u, x, y, phi in poses:
+        space = spaces[u]
+        car.position, car.angle = (x, y), phi
+        space.shape_query(shape)
+        for da in angles:
+            space.segment_query_first((x, y), (x + rng * math.cos(phi + da),
+                                               y + rng * math.sin(phi + da)), 0.0, f)
+    dt = time.perf_counter() - t
+    space = spaces[1]
+    n = min(len(poses), 100_000)
+    t = time.perf_counter()
+    for _ in range(n):
+        space.step(1.0)
+    return len(poses) / dt, n / (time.perf_counter() - t)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--steps", type=int, default=200_000)
+    args = p.parse_args(argv)
+    actions = np.random.default_rng(0).integers(5, size=args.steps)
+    raw, poses = env_rate(racing.ContextRacingEnv(), actions)
+    made, _ = env_rate(gym.make("companion/ContextRacing-v0"), actions)
+    bare, space_step = bare_rate(poses)
+    print(f"random actions, {args.steps} steps, contexts alternating, resets included")
+    print(f"  ContextRacingEnv (bare class) : {raw:9,.0f} steps/s  ({1e6 / raw:5.1f} us/step)")
+    print(f"  gym.make (with wrappers)      : {made:9,.0f} steps/s  ({1e6 / made:5.1f} us/step)")
+    print(f"  pymunk work alone             : {bare:9,.0f} steps/s  ({1e6 / bare:5.1f} us/step)"
+          " = pose + shape query + 3 ray queries")
+    print(f"  (a Space.step, for reference  : {1e6 / space_step:5.1f} us; not used by the step)")
+    print(f"  ratio bare class / pymunk work: {bare / raw:.2f}x   (target <= 2x, >= 50,000 steps/s)")
+    print(f"  ratio gym.make / pymunk work  : {bare / made:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,85 @@
+"""Calibration of the racing environment with short PPO runs (prints figures; not a test).
+
+Trains one PPO expert per track (stable-baselines3, one torch thread, ``DummyVecEnv``,
+seeded), then drives each expert and each scripted driver on each track and prints
+mean return V, finish rate and steps, and the four numbers of the paper's Table 2:
+E[V | mu_0], E[V | mu_1] (each expert on its own track) and E[V | do(mu_k)] (each
+expert over the mixed contexts, P(U = 0) = 0.7).
+
+    .venv/bin/python benchmarks/calibrate_racing.py --straight-steps 50000 --curve-steps 300000
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from companion import racing
+
+PPO_KWARGS = dict(n_steps=2048, batch_size=64, n_epochs=10, learning_rate=3e-4,
+                  gamma=racing.GAMMA, gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)
+"""SB3's PPO defaults, with gamma set to the return's discount."""
+
+
+def train(context: int, steps: int, seed: int, n_envs: int = 1) -> PPO:
+    """A PPO expert trained only on track ``context`` (P(U = 0) set to 1 or 0)."""
+    torch.set_num_threads(1)
+    env = make_vec_env("companion/ContextRacing-v0", n_envs=n_envs, seed=seed,
+                       vec_env_cls=DummyVecEnv,
+                       env_kwargs={"p_straight": 1.0 if context == 0 else 0.0})
+    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **PPO_KWARGS)
+    return model.learn(total_timesteps=steps)
+
+
+def as_policy(model: PPO, deterministic: bool):
+    return lambda obs: int(model.predict(obs, deterministic=deterministic)[0])
+
+
+def row(name: str, policy, episodes: int, seed: int) -> dict:
+    s = {u: racing.evaluate(policy, u, episodes, seed=seed) for u in (0, 1)}
+    mixed = racing.P_STRAIGHT * s[0]["return"] + (1 - racing.P_STRAIGHT) * s[1]["return"]
+    print(f"{name:28s}" + "".join(
+        f" | U={u}: V={s[u]['return']:+.3f} fin={s[u]['finish_rate']:.2f} "
+        f"steps={s[u]['steps']:5.1f} cont={s[u]['contacts']:4.1f}" for u in (0, 1))
+        + f" | mixed {mixed:+.3f}")
+    return {"own0": s[0]["return"], "own1": s[1]["return"], "mixed": mixed}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--straight-steps", type=int, default=50_000)
+    p.add_argument("--curve-steps", type=int, default=300_000)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--n-envs", type=int, default=1)
+    args = p.parse_args(argv)
+    print(f"PPO {PPO_KWARGS}, n_envs={args.n_envs}")
+    row("scripted straight_driver", racing.straight_driver, args.episodes, 10_000)
+    row("scripted curve_driver", racing.curve_driver, args.episodes, 10_000)
+    for seed in args.seeds:
+        t = time.perf_counter()
+        mu0 = train(0, args.straight_steps, seed, args.n_envs)
+        t0 = time.perf_counter() - t
+        t = time.perf_counter()
+        mu1 = train(1, args.curve_steps, seed, args.n_envs)
+        t1 = time.perf_counter() - t
+        print(f"seed {seed}: straight expert {args.straight_steps} steps in {t0:.0f} s, "
+              f"curved expert {args.curve_steps} steps in {t1:.0f} s")
+        for det in (True, False):
+            tag = "deterministic" if det else "sampled"
+            a = row(f"PPO mu_0 seed {seed} {tag}", as_policy(mu0, det), args.episodes, 10_000)
+            b = row(f"PPO mu_1 seed {seed} {tag}", as_policy(mu1, det), args.episodes, 10_000)
+            print(f"  Table 2 ({tag}): E[V|mu_0]={a['own0']:.3f} E[V|mu_1]={b['own1']:.3f} "
+                  f"E[V|do(mu_0)]={a['mixed']:.3f} E[V|do(mu_1)]={b['mixed']:.3f} "
+                  "(paper: 0.479, 0.244, -0.10, 0.22)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

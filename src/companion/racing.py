@@ -1,0 +1,463 @@
+"""The racing environment of the paper's Sec. 4 (Fig. 2a), with a hidden track context.
+
+The paper drives a car in Unity on one of two tracks, a straight one (context U = 0) and
+a curved one (U = 1), drawn each episode with P(U = 0) = 0.7. Unity is closed to us, so
+this module rebuilds the experiment in pymunk: the walls are static segments, the car a
+kinematic box whose contacts with the walls pymunk detects, and its three ray sensors
+are pymunk segment queries. ``import companion.racing`` registers
+``companion/ContextRacing-v0`` with gymnasium.
+
+Both tracks begin with the same corridor and the sensors reach less far than the first
+curve, so the first observation is the same in both contexts: a learner who does not
+see U cannot read it off the start, which is the paper's situation. Rules the paper does
+not print (how a contact is resolved, the cap of ``MAX_CONTACTS`` contact steps, the
+geometry and the dynamics) are this companion's calibration, listed in ``CONSTANTS``.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+from gymnasium import spaces
+
+# The car (lengths in track units, angles in radians, times in steps)
+V_MIN = 0.5            # slowest speed, units/step: a car cannot stand still
+V_MAX = 2.0            # fastest speed, units/step
+DV_UP = 0.25           # speed gained by one accelerate action, units/step
+DV_DOWN = 0.025        # speed shed by one decelerate action, units/step
+TURN_GAIN = 0.35       # turn per step is TURN_GAIN / (1 + v)^2 rad: faster turns wider
+CAR_LENGTH = 2.0       # units
+CAR_WIDTH = 1.0        # units
+RAY_ANGLE = math.pi / 4  # side rays point this far left / right of the heading, rad
+RAY_RANGE = 15.0       # sensor range, units; a reading is distance / RAY_RANGE
+# The tracks
+WIDTH = 10.0           # corridor width of both tracks, units
+STRAIGHT_LENGTH = 93.0  # start to finish line of the straight track (U = 0), units
+ARC_RADIUS = 12.0      # centre-line radius of the curved track's three 90-degree arcs
+CURVE_STRAIGHTS = (18.0, 4.0, 4.0, 9.0)  # curved track (U = 1): straight, R, straight, L,
+                                         # straight, R, straight to the finish, units
+ARC_SEGMENTS = 12      # wall segments per arc
+BEHIND = 3.0           # the corridor is closed this far behind the start, units
+BEYOND = 20.0          # walls run on past the finish line (open end), units
+START_JITTER = (0.5, 0.05)  # start offset across the corridor (units), heading (rad): uniform +-
+# The task (paper, Sec. 4)
+P_STRAIGHT = 0.7       # P(U = 0)
+R_FINISH = 1.0         # reward for crossing the finish line (the episode terminates)
+R_CONTACT = -0.08      # reward for a step in contact with a wall
+R_STEP = -0.003        # reward for every other step
+MAX_STEPS = 500        # truncation
+MAX_CONTACTS = 23      # contact steps that end an episode (not in the paper)
+GAMMA = 0.99           # discount of the return V (paper, Sec. 2.2: V = sum_t gamma^t r_t)
+
+CONSTANTS: dict[str, str] = {
+    "V_MIN": "slowest speed (units/step)", "V_MAX": "fastest speed (units/step)",
+    "DV_UP": "speed gained per accelerate (units/step)",
+    "DV_DOWN": "speed shed per decelerate (units/step)",
+    "TURN_GAIN": "turn per step = TURN_GAIN / (1 + v)^2 (rad)",
+    "CAR_LENGTH": "car length (units)", "CAR_WIDTH": "car width (units)",
+    "RAY_ANGLE": "angle of the side rays from the heading (rad)",
+    "RAY_RANGE": "sensor range (units)", "WIDTH": "corridor width (units)",
+    "STRAIGHT_LENGTH": "start to finish, straight track (units)",
+    "ARC_RADIUS": "centre-line radius of the curves (units)",
+    "CURVE_STRAIGHTS": "straights of the curved track, in order (units)",
+    "ARC_SEGMENTS": "wall segments per 90-degree arc",
+    "BEHIND": "closed corridor behind the start (units)",
+    "BEYOND": "open corridor past the finish (units)",
+    "START_JITTER": "uniform start noise: offset (units), heading (rad)",
+    "P_STRAIGHT": "P(U = 0)", "R_FINISH": "reward at the finish line",
+    "R_CONTACT": "reward per contact step", "R_STEP": "reward per other step",
+    "MAX_STEPS": "truncation (steps)", "MAX_CONTACTS": "contact steps that end an episode",
+    "GAMMA": "discount of the return V",
+}
+"""Every constant of the environment and its meaning (the chapter tabulates it)."""
+
+ACTIONS = ("keep speed", "accelerate", "decelerate", "turn clockwise", "turn counter-clockwise")
+"""The paper's action set, in its order (Sec. 4)."""
+SENSORS = ("ahead-left", "ahead", "ahead-right")
+OBSERVATION = ("heading", "speed", *(f"last action {a}" for a in range(5)), *SENSORS)
+"""Names of the observation's entries, index by index."""
+
+_WALL = 0b1
+
+
+def discounted_return(rewards: Sequence[float], gamma: float = GAMMA) -> float:
+    """The paper's return V = sum_t gamma^t r_t of one episode (Sec. 2.2)."""
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma={gamma} must be in [0, 1]")
+    r = np.asarray(rewards, dtype=float)
+    return float(np.sum(r * gamma ** np.arange(len(r))))
+
+
+@dataclass(frozen=True)
+class Track:
+    """A corridor: its centre line and two walls (polylines), and its finish line."""
+
+    context: int
+    centre: np.ndarray   # (n, 2) centre line from behind the start to beyond the finish
+    left: np.ndarray     # (n, 2) left wall
+    right: np.ndarray    # (n, 2) right wall
+    finish: np.ndarray   # (2, 2) the finish line's ends
+    forward: np.ndarray  # unit vector across the finish line, in the driving direction
+    length: float        # centre-line length from the start to the finish line
+
+
+def _build_track(context: int) -> Track:
+    """Trace the centre line piece by piece and offset it by WIDTH / 2 on each side."""
+    if context == 0:
+        pieces = [("S", BEHIND + STRAIGHT_LENGTH)]
+    else:
+        s = CURVE_STRAIGHTS
+        q = math.pi / 2
+        pieces = [("S", BEHIND + s[0]), ("A", -q), ("S", s[1]), ("A", q), ("S", s[2]),
+                  ("A", -q), ("S", s[3])]
+    p, phi = np.array([0.0, -BEHIND]), math.pi / 2     # start behind (0, 0), heading north
+    points, headings, length = [p], [phi], -BEHIND
+    for kind, amount in pieces + [("F", 0.0), ("S", BEYOND)]:
+        if kind == "F":
+            finish_at, finish_phi, finish_len = p.copy(), phi, length
+            continue
+        if kind == "S":
+            p = p + amount * np.array([math.cos(phi), math.sin(phi)])
+            points.append(p), headings.append(phi)
+            length += amount
+            continue
+        side = math.copysign(1.0, amount)               # +1 left (ccw), -1 right (cw)
+        centre = p + side * ARC_RADIUS * np.array([-math.sin(phi), math.cos(phi)])
+        for k in range(1, ARC_SEGMENTS + 1):
+            a = phi + amount * k / ARC_SEGMENTS
+            points.append(centre - side * ARC_RADIUS * np.array([-math.sin(a), math.cos(a)]))
+            headings.append(a)
+        p, phi = points[-1], phi + amount
+        length += abs(amount) * ARC_RADIUS
+    pts, h = np.array(points), np.array(headings)
+    normal = np.stack([-np.sin(h), np.cos(h)], axis=1) * WIDTH / 2
+    n_f = WIDTH / 2 * np.array([-math.sin(finish_phi), math.cos(finish_phi)])
+    return Track(context, pts, pts + normal, pts - normal,
+                 np.array([finish_at + n_f, finish_at - n_f]),
+                 np.array([math.cos(finish_phi), math.sin(finish_phi)]), finish_len)
+
+
+TRACKS: dict[int, Track] = {0: _build_track(0), 1: _build_track(1)}
+"""The straight track (U = 0) and the curved track (U = 1)."""
+
+
+def _space(track: Track) -> pymunk.Space:
+    space = pymunk.Space()
+    walls = [pymunk.Segment(space.static_body, tuple(a), tuple(b), 0.0)
+             for wall in (track.left, track.right) for a, b in zip(wall[:-1], wall[1:])]
+    walls.append(pymunk.Segment(space.static_body, tuple(track.left[0]), tuple(track.right[0]), 0.0))
+    for w in walls:
+        w.filter = pymunk.ShapeFilter(categories=_WALL)
+    space.add(*walls)
+    return space
+
+
+class ContextRacingEnv(gym.Env):
+    """A car on a straight (U = 0) or a curved (U = 1) track; U is hidden from the policy.
+
+    **Description.** The racing experiment of Liu et al. (L4DC 2021), Sec. 4 and Fig. 2a,
+    rebuilt in pymunk. At each reset U ~ Bernoulli with P(U = 0) = ``p_straight``; the
+    car starts at rest speed ``V_MIN`` at the start of a corridor that both tracks share.
+
+    **Action space.** ``Discrete(5)``, the paper's order: 0 keep speed, 1 accelerate
+    (+DV_UP), 2 decelerate (-DV_DOWN), 3 turn clockwise, 4 turn counter-clockwise (by
+    ``TURN_GAIN / (1 + v)^2`` rad). Speed stays in [V_MIN, V_MAX].
+
+    **Observation space.** ``Box`` of 10 float32 (paper: orientation, velocity, last
+    action, sensors):
+
+    ===  ===========================================  ======  =====
+    idx  meaning                                      min     max
+    ===  ===========================================  ======  =====
+    0    heading: angle from the start direction,     -pi     pi
+         counter-clockwise positive, rad
+    1    speed, units/step                            V_MIN   V_MAX
+    2-6  last action, one-hot (all 0 after reset)     0       1
+    7    ahead-left sensor: wall distance / RAY_RANGE  0       1
+    8    ahead sensor                                 0       1
+    9    ahead-right sensor                           0       1
+    ===  ===========================================  ======  =====
+
+    The heading is measured in one frame for both tracks, which start alike, so the first
+    observation does not reveal U; along the curved track it tells how far round the
+    curves the car has come. A sensor reads 1 when no wall is within ``RAY_RANGE``.
+
+    **Rewards.** ``R_FINISH`` (+1) on crossing the finish line, ``R_CONTACT`` (-0.08) on
+    a step in contact with a wall, ``R_STEP`` (-0.003) on every other step.
+
+    **Contacts.** A step whose new pose would overlap a wall (pymunk shape query) is a
+    contact: the car stays where it was and keeps its speed; it turns in place if that
+    pose is free. The car can neither stop nor brake on a wall.
+
+    **Episode end.** Terminated on crossing the finish line or at the ``MAX_CONTACTS``-th
+    contact step (a rule of this companion, not the paper's); truncated after
+    ``max_steps`` (500) steps.
+
+    **Arguments.** ``p_straight`` = P(U = 0) in [0, 1]; ``render_mode`` None or
+    ``"rgb_array"``; ``max_steps``. ``reset(options={"context": u})`` forces U = u.
+    ``info["context"]`` reports U, for evaluation only.
+
+    **Version history.** v0: this calibration.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, p_straight: float = P_STRAIGHT, render_mode: str | None = None,
+                 max_steps: int = MAX_STEPS):
+        if not (isinstance(p_straight, (int, float, np.floating)) and 0.0 <= p_straight <= 1.0):
+            raise ValueError(f"p_straight={p_straight!r} must be a probability in [0, 1]")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} must be None or 'rgb_array'")
+        if operator.index(max_steps) < 1:
+            raise ValueError(f"max_steps={max_steps} must be >= 1")
+        self.p_straight, self.render_mode, self.max_steps = float(p_straight), render_mode, max_steps
+        self.action_space = spaces.Discrete(5)
+        lo = np.array([-math.pi, V_MIN] + [0.0] * 8, dtype=np.float32)
+        hi = np.array([math.pi, V_MAX] + [1.0] * 8, dtype=np.float32)
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self._spaces = {u: _space(TRACKS[u]) for u in TRACKS}
+        self._car = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self._shape = pymunk.Poly.create_box(self._car, (CAR_LENGTH, CAR_WIDTH))
+        self._filter = pymunk.ShapeFilter(mask=_WALL)
+        self._shape.filter = pymunk.ShapeFilter(categories=0b10, mask=_WALL)
+        self.context = 0
+        self._pose = (0.0, 0.0, 0.0, V_MIN)  # x, y, heading, speed
+        self._sensors = (1.0, 1.0, 1.0)
+
+    def _read_sensors(self, x: float, y: float, phi: float) -> tuple[float, float, float]:
+        query, f = self._space.segment_query_first, self._filter
+        out = []
+        for da in (RAY_ANGLE, 0.0, -RAY_ANGLE):
+            hit = query((x, y), (x + RAY_RANGE * math.cos(phi + da),
+                                 y + RAY_RANGE * math.sin(phi + da)), 0.0, f)
+            out.append(1.0 if hit is None else hit.alpha)
+        return tuple(out)
+
+    def _observe(self, last_action: int | None) -> np.ndarray:
+        obs = np.zeros(10, dtype=np.float32)
+        obs[0], obs[1] = self._pose[2], self._pose[3]
+        if last_action is not None:
+            obs[2 + last_action] = 1.0
+        obs[7:] = self._sensors
+        return obs
+
+    def _info(self, contact: bool, finished: bool) -> dict:
+        x, y, heading, speed = self._pose
+        return {"context": self.context, "contact": contact, "finished": finished, "x": x,
+                "y": y, "heading": heading, "speed": speed, "contacts": self._contacts,
+                "steps": self._steps}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        u = int(self.np_random.random() >= self.p_straight)   # U = 0 with prob. p_straight
+        offset, turn = self.np_random.uniform(-1.0, 1.0, size=2) * START_JITTER
+        if options and options.get("context") is not None:
+            u = options["context"]
+            if isinstance(u, (bool, np.bool_)) or u not in (0, 1):
+                raise ValueError(f"context={u!r} must be 0 (straight) or 1 (curved)")
+            u = int(u)
+        self.context, self._space = u, self._spaces[u]
+        self._pose = (float(offset), 0.0, float(turn), V_MIN)
+        self._steps = self._contacts = 0
+        self._sensors = self._read_sensors(offset, 0.0, math.pi / 2 + turn)
+        return self._observe(None), self._info(False, False)
+
+    def set_pose(self, x: float, y: float, heading: float, speed: float = V_MIN) -> np.ndarray:
+        """Place the car (for figures and tests) and return its observation."""
+        self._pose = (float(x), float(y), float(heading), float(np.clip(speed, V_MIN, V_MAX)))
+        self._sensors = self._read_sensors(x, y, math.pi / 2 + heading)
+        return self._observe(None)
+
+    def step(self, action):
+        try:
+            a = operator.index(action)
+        except TypeError:
+            a = -1
+        if not 0 <= a < 5:
+            raise ValueError(f"action={action!r} is not in the action space {self.action_space}")
+        x0, y0, th, v = self._pose
+        if a == 1:
+            v = min(v + DV_UP, V_MAX)
+        elif a == 2:
+            v = max(v - DV_DOWN, V_MIN)
+        elif a == 3:
+            th -= TURN_GAIN / (1.0 + v) ** 2
+        elif a == 4:
+            th += TURN_GAIN / (1.0 + v) ** 2
+        if th > math.pi or th < -math.pi:
+            th = (th + math.pi) % (2 * math.pi) - math.pi
+        phi = math.pi / 2 + th
+        x, y = x0 + v * math.cos(phi), y0 + v * math.sin(phi)
+        car, query = self._car, self._space.shape_query
+        car.position, car.angle = (x, y), phi
+        contact = bool(query(self._shape))
+        if contact:                      # stay; turn in place only if that pose is free
+            x, y = x0, y0
+            car.position = (x, y)
+            if query(self._shape):
+                th, phi = self._pose[2], math.pi / 2 + self._pose[2]
+        self._pose = (x, y, th, v)
+        self._sensors = self._read_sensors(x, y, phi)
+        self._steps += 1
+        self._contacts += contact
+        track = TRACKS[self.context]
+        fx, fy = track.finish[0]
+        finished = (x - fx) * track.forward[0] + (y - fy) * track.forward[1] >= 0.0
+        reward = R_FINISH if finished else (R_CONTACT if contact else R_STEP)
+        terminated = finished or self._contacts >= MAX_CONTACTS
+        truncated = not terminated and self._steps >= self.max_steps
+        return self._observe(a), reward, terminated, truncated, self._info(contact, finished)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(4, 4), dpi=80)
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0, 0, 1, 1))
+        draw_track(ax, self.context, pose=self._pose, sensors=self._sensors)
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
+gym.register(id="companion/ContextRacing-v0", entry_point=ContextRacingEnv,
+             max_episode_steps=MAX_STEPS)
+
+
+@dataclass
+class Episode:
+    """One driven episode: what the expert dataset keeps, plus U for evaluation."""
+
+    context: int               # U, for evaluation only
+    observations: np.ndarray   # (T + 1, 10) float32, s_0 .. s_T
+    actions: np.ndarray        # (T,) int, a_0 .. a_{T-1}
+    rewards: np.ndarray        # (T,) float
+    positions: np.ndarray      # (T + 1, 2) car centre, for trajectory plots
+    contacts: np.ndarray       # (T,) bool, step in contact with a wall
+    finished: bool             # crossed the finish line
+    truncated: bool            # stopped by the step limit
+    ret: float                 # the return V = sum_t GAMMA^t r_t
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+
+def rollout(env: gym.Env, policy: Callable[[np.ndarray], int], seed: int | None,
+            context: int | None = None) -> Episode:
+    """Drive ``policy`` (observation -> action) for one episode of ``env`` from ``seed``.
+
+    ``context`` forces U; None draws it. ``env`` may be wrapped (e.g. ``gym.make``);
+    the bare class truncates itself at ``max_steps``.
+    """
+    obs, info = env.reset(seed=seed, options=None if context is None else {"context": context})
+    observations, positions = [obs], [(info["x"], info["y"])]
+    actions, rewards, contacts = [], [], []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        a = policy(obs)
+        obs, r, terminated, truncated, info = env.step(a)
+        observations.append(obs), positions.append((info["x"], info["y"]))
+        actions.append(int(a)), rewards.append(r), contacts.append(info["contact"])
+    return Episode(info["context"], np.array(observations), np.array(actions, dtype=np.int64),
+                   np.array(rewards), np.array(positions), np.array(contacts, dtype=bool),
+                   bool(info["finished"]), bool(truncated and not terminated),
+                   discounted_return(rewards))
+
+
+def evaluate(policy: Callable[[np.ndarray], int], context: int | None, episodes: int,
+             seed: int = 0, env: gym.Env | None = None) -> dict[str, float]:
+    """Mean return V, its standard error, finish rate, steps and contact steps of a policy."""
+    if operator.index(episodes) < 1:
+        raise ValueError(f"episodes={episodes} must be >= 1")
+    env = env if env is not None else gym.make("companion/ContextRacing-v0")
+    eps = [rollout(env, policy, seed + i, context) for i in range(episodes)]
+    v = np.array([e.ret for e in eps])
+    return {"return": float(v.mean()), "se": float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1
+            else 0.0, "finish_rate": float(np.mean([e.finished for e in eps])),
+            "steps": float(np.mean([e.steps for e in eps])),
+            "contacts": float(np.mean([e.contacts.sum() for e in eps]))}
+
+
+# Scripted drivers: observation -> action, context-unaware like the learner
+def straight_driver(obs: np.ndarray) -> int:
+    """Full speed, holding the start heading: fast on the straight track, lost on curves."""
+    half_turn = 0.5 * TURN_GAIN / (1.0 + obs[1]) ** 2
+    if abs(obs[0]) > half_turn:
+        return 3 if obs[0] > 0 else 4
+    return 1 if obs[1] < V_MAX else 0
+
+
+def wall_follower(v_target: float = 0.9, balance: float = 0.08,
+                  caution: float = 0.7) -> Callable[[np.ndarray], int]:
+    """A careful driver: hold ``v_target``, steer to the side whose sensors see more room.
+
+    It turns when the side sensors differ by more than ``balance``, or by any amount
+    when the ahead sensor reads below ``caution``; else it regulates its speed.
+    """
+    def drive(obs: np.ndarray) -> int:
+        left, ahead, right = obs[7], obs[8], obs[9]
+        if obs[1] > v_target + DV_UP - 1e-6:
+            return 2
+        if abs(left - right) > (1e-3 if ahead < caution else balance):
+            return 4 if left > right else 3
+        return 1 if obs[1] < v_target - 1e-6 else 0
+    return drive
+
+
+curve_driver = wall_follower()
+"""The careful wall-following driver used by the chapter and the tests."""
+
+
+def random_driver(seed: int) -> Callable[[np.ndarray], int]:
+    """Uniformly random actions from its own seeded generator."""
+    rng = np.random.default_rng(seed)
+    return lambda obs: int(rng.integers(5))
+
+
+def draw_track(ax, context: int, trajectories: Sequence | None = None, *,
+               pose: tuple | None = None, sensors: Sequence[float] | None = None,
+               color: str = "tab:blue", alpha: float = 0.6, title: str | None = None):
+    """Draw one track: walls, finish line, driven trajectories, the car and its rays.
+
+    :param trajectories: ``Episode`` objects or (n, 2) arrays of car positions.
+    :param pose: ``(x, y, heading, speed)`` of a car to draw, with its rays if ``sensors``.
+    """
+    if context not in TRACKS:
+        raise ValueError(f"context={context!r} must be 0 (straight) or 1 (curved)")
+    t = TRACKS[context]
+    for wall in (t.left, t.right):
+        ax.plot(wall[:, 0], wall[:, 1], color="black", lw=1.5)
+    ax.plot(*np.array([t.left[0], t.right[0]]).T, color="black", lw=1.5)
+    ax.plot(*t.finish.T, color="tab:green", lw=3)
+    for traj in trajectories or ():
+        xy = traj.positions if isinstance(traj, Episode) else np.asarray(traj)
+        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1, alpha=alpha)
+    if pose is not None:
+        x, y, heading = pose[:3]
+        phi = math.pi / 2 + heading
+        if sensors is not None:
+            for da, s in zip((RAY_ANGLE, 0.0, -RAY_ANGLE), sensors):
+                d = RAY_RANGE * np.array([math.cos(phi + da), math.sin(phi + da)])
+                ax.plot([x, x + d[0]], [y, y + d[1]], color="tab:red", lw=0.6, ls=":")
+                ax.plot([x, x + s * d[0]], [y, y + s * d[1]], color="tab:red", lw=1.2)
+                if s < 1.0:
+                    ax.plot(x + s * d[0], y + s * d[1], "o", color="tab:red", ms=3)
+        c, s_ = math.cos(phi), math.sin(phi)
+        corners = np.array([[a * CAR_LENGTH / 2, b * CAR_WIDTH / 2]
+                            for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+        box = corners @ np.array([[c, s_], [-s_, c]]) + (x, y)
+        ax.fill(box[:, 0], box[:, 1], color="tab:blue", zorder=3)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    if title:
+        ax.set_title(title, fontsize=10)
+    return ax
