@@ -80,3 +80,13 @@ def test_cli_lists_stages(capsys):
     out = capsys.readouterr().out
     for stage in ("experts", "dataset", "basis", "table2", "transfer"):
         assert stage in out
+
+
+def test_inventory_records_build_time(cache):
+    calls, build = _build_counter()
+    artifacts.cached("s", {"a": 1}, build, load)
+    artifacts.cached("t", {"a": 1}, build, load)
+    rows = artifacts.inventory("s")
+    assert [r["stage"] for r in rows] == ["s"]
+    assert rows[0]["build_seconds"] >= 0 and rows[0]["params"]["a"] == 1
+    assert len(artifacts.inventory()) == 2

@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -97,11 +98,15 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
     if not folder.exists():
         tmp = Path(tempfile.mkdtemp(prefix=f".{stage}-", dir=cache_root()))
         try:
+            start = time.perf_counter()
             build(tmp)
+            seconds = time.perf_counter() - start
             files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             if not files:
                 raise RuntimeError(f"stage {stage!r} wrote no files")
-            manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files}
+            manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files,
+                        "build_seconds": round(seconds, 2), "built": time.strftime("%Y-%m-%d %H:%M:%S"),
+                        "machine": _machine()}
             (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
             if folder.exists():  # built concurrently by another process: keep theirs
                 shutil.rmtree(tmp)
@@ -113,3 +118,34 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
     elif verbose:
         print(f"[artifacts] {folder.name}: loaded from cache")
     return load(folder)
+
+
+def _machine() -> str:
+    import platform
+
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def inventory(stage: str | None = None) -> list[dict[str, Any]]:
+    """Every valid artifact in the cache (optionally of one stage), oldest first.
+
+    Each entry: ``stage``, ``folder``, ``build_seconds`` (wall-clock of the build),
+    ``built`` (when), ``machine``, ``megabytes`` and ``params``. The reproduction chapter
+    tabulates these, so the costs it reports are the ones measured when the results
+    in the book were made.
+    """
+    rows = []
+    for folder in sorted(cache_root().iterdir()):
+        if folder.name.startswith(".") or not folder.is_dir():
+            continue
+        try:
+            m = json.loads((folder / MANIFEST).read_text())
+        except (OSError, ValueError):
+            continue
+        if stage is not None and m.get("stage") != stage:
+            continue
+        size = sum(p.stat().st_size for p in folder.iterdir() if p.is_file())
+        rows.append({"stage": m.get("stage"), "folder": folder.name, "build_seconds": m.get("build_seconds"),
+                     "built": m.get("built"), "machine": m.get("machine"),
+                     "megabytes": round(size / 2**20, 2), "params": m.get("params", {})})
+    return sorted(rows, key=lambda r: r["built"] or "")
