@@ -181,3 +181,11 @@ def test_simulate_forces_or_draws_the_context():
     drawn = experts.simulate(_uniform, STAND_IN, 2000, seed=0)
     # P(U = 0) = 0.7: 2000 draws put the share within 4 standard errors (0.041)
     assert abs(np.mean(drawn.contexts == 0) - experts.P_STRAIGHT) < 0.041
+
+
+def test_code_digest_ignores_docstrings_and_comments_only():
+    src = 'def f(x):\n    """Double x."""\n    return 2 * x  # twice\n'
+    same = 'def f(x):\n    """Twice x, reworded."""\n    return 2 * x\n'
+    other = 'def f(x):\n    """Double x."""\n    return 3 * x\n'
+    assert experts._code_digest(src) == experts._code_digest(same)
+    assert experts._code_digest(src) != experts._code_digest(other)

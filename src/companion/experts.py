@@ -78,24 +78,37 @@ def _env_module(env_id: str):
     return importlib.import_module(entry.split(":")[0] if isinstance(entry, str) else entry.__module__)
 
 
+def _code_digest(source: str) -> str:
+    """SHA-256 of Python source as the interpreter sees it: comments and docstrings
+    dropped, so a reworded docstring keeps the cache but any change of code rebuilds."""
+    import ast
+    import hashlib
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(source))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()[:16]
+
+
 def env_fingerprint(env_id: str) -> dict:
     """What identifies the environment in a cache key: its id, registration kwargs, version
-    and a hash of its module's source, so that any change to the environment rebuilds."""
-    import hashlib
+    and a digest of its module's code, so that any change to the environment rebuilds."""
     import inspect
 
     spec, module = gym.spec(env_id), _env_module(env_id)
-    source = hashlib.sha256(inspect.getsource(module).encode()).hexdigest()[:16]
     return {"id": env_id, "kwargs": spec.kwargs, "max_episode_steps": spec.max_episode_steps,
-            "version": getattr(module, "ENV_VERSION", None), "source": source}
+            "version": getattr(module, "ENV_VERSION", None), "code": _code_digest(inspect.getsource(module))}
 
 
 def code_hash(*objects) -> str:
-    """Hash of the source of the functions/classes that build an artifact (part of its key)."""
-    import hashlib
+    """Digest of the code of the functions/classes that build an artifact (part of its key)."""
     import inspect
 
-    return hashlib.sha256("".join(inspect.getsource(o) for o in objects).encode()).hexdigest()[:16]
+    return _code_digest("\n".join(inspect.getsource(o) for o in objects))
 
 
 def env_gamma(env_id: str) -> float:
