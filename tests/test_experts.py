@@ -189,3 +189,14 @@ def test_code_digest_ignores_docstrings_and_comments_only():
     other = 'def f(x):\n    """Double x."""\n    return 3 * x\n'
     assert experts._code_digest(src) == experts._code_digest(same)
     assert experts._code_digest(src) != experts._code_digest(other)
+
+
+def test_bad_budgets_are_named():
+    with pytest.raises(ValueError, match="min_finish_rate=1.5"):
+        dataclasses.replace(TINY, min_finish_rate=1.5)
+    with pytest.raises(ValueError, match="timesteps="):
+        dataclasses.replace(TINY, timesteps=(0, 10))
+    with pytest.raises(ValueError, match="n_episodes=1"):
+        dataclasses.replace(TINY, n_episodes=1)
+    with pytest.raises(ValueError, match="n_eval_episodes=0"):
+        dataclasses.replace(TINY_BASIS, n_eval_episodes=0)

@@ -45,6 +45,13 @@ class BasisBudget:
     held_out: float = 0.2
     """share of each cluster's episodes kept out of cloning to measure action accuracy"""
 
+    def __post_init__(self):
+        for name in ("bc_epochs", "track_episodes", "n_eval_episodes"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}={getattr(self, name)} must be >= 1")
+        if not 0.0 <= self.held_out < 1.0:
+            raise ValueError(f"held_out={self.held_out} must be in [0, 1)")
+
 
 BUDGETS = {"ci": BasisBudget(bc_epochs=30, track_episodes=50, n_eval_episodes=400),
            "full": BasisBudget(bc_epochs=30, track_episodes=200, n_eval_episodes=2000)}
@@ -135,6 +142,8 @@ def behaviour_clone(data: ExpertDataset, episodes: np.ndarray, epochs: int, seed
     warm critic. A share ``held_out`` of the episodes is kept out to measure accuracy.
     :returns: (policy, held-out action accuracy, training action accuracy).
     """
+    if len(episodes) == 0:
+        raise ValueError("behaviour_clone got no episodes to clone")
     torch.set_num_threads(1)
     rng = np.random.default_rng(seed)
     episodes = rng.permutation(np.asarray(episodes))

@@ -53,6 +53,16 @@ class ExpertBudget:
     seed: int = 0
     """seed of PPO, of the context draws and of the dataset's rollouts"""
 
+    def __post_init__(self):
+        if len(self.timesteps) != 2 or min(self.timesteps) < 1:
+            raise ValueError(f"timesteps={self.timesteps} must be two positive step counts")
+        if self.eval_episodes < 1:
+            raise ValueError(f"eval_episodes={self.eval_episodes} must be >= 1")
+        if not 0.0 <= self.min_finish_rate <= 1.0:
+            raise ValueError(f"min_finish_rate={self.min_finish_rate} must be in [0, 1]")
+        if self.n_episodes < 2:
+            raise ValueError(f"n_episodes={self.n_episodes} must be >= 2")
+
 
 BUDGETS = {
     "ci": ExpertBudget(timesteps=(40_960, 122_880), eval_episodes=40, min_finish_rate=0.95, n_episodes=120),
@@ -158,6 +168,8 @@ def simulate(probs, env_id: str, n_episodes: int | None = None, *, seed: int, co
     """
     ids = np.arange(n_episodes) if episode_ids is None else np.asarray(episode_ids, dtype=int)
     n = len(ids)
+    if n < 1:
+        raise ValueError(f"simulate needs at least one episode, got n_episodes={n_episodes}, episode_ids={episode_ids}")
     gamma, opts = env_gamma(env_id), (None if context is None else {"context": int(context)})
     envs = [gym.make(env_id, p_straight=P_STRAIGHT) for _ in range(min(n_envs, n))]
     out = Rollouts(np.zeros(n), np.zeros(n, int), np.zeros(n, bool), np.zeros(n, int))
