@@ -266,3 +266,12 @@ def test_numpy_actor_matches_sb3():
     policy = make_model(stand_in_env(), KWARGS, stand_in_policy(3, 0), 1e-4, 0).policy
     obs = np.random.default_rng(0).uniform(-1, 1, (7, 4)).astype(np.float32)
     assert np.allclose(actor(policy)(obs), action_probs(policy, obs), atol=1e-6)
+
+
+def test_cache_key_follows_scheme_weights_and_settings():
+    a = stand_in_setup()
+    assert a.params() == stand_in_setup().params()
+    assert a.params() != stand_in_setup(scheme=Finetune(lr=2e-4, update_every=2, replay=4)).params()
+    assert a.params() != stand_in_setup(tie="random").params()
+    assert a.params() != stand_in_setup(policies=(stand_in_policy(1, 0), stand_in_policy(2, 9))).params()
+    assert len(a.params()["code"]) == 16

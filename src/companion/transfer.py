@@ -68,14 +68,17 @@ BUDGETS = {
 SCHEMES = {
     "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
     "tiny-lr": Finetune(lr=1e-5, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
-    "replay": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
-    "replay+anchor": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256,
-                              critic_warmup=8, anchor=0.1),
+    "replay-gae": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
+    "replay-mc": Finetune(lr=1e-4, update_every=8, replay=32, epochs=4, minibatch=256, critic_warmup=8,
+                          gae_lambda=1.0),
+    "replay-mc+anchor": Finetune(lr=1e-4, update_every=8, replay=32, epochs=4, minibatch=256,
+                                 critic_warmup=8, gae_lambda=1.0, anchor=0.1),
 }
 """The fine-tuning schemes of the search (:func:`finetune_search`): SB3's PPO defaults on
-one episode at a time (the probe's failure), the same with a tiny step, and PPO with a
-replay of recent episodes and a warmed critic, without and with a pull toward pi_BC."""
-SCHEME = SCHEMES["replay"]
+one episode at a time (the probe's failure) and the same with a tiny step; PPO on a
+replay of recent episodes with a warmed critic, with GAE(0.95) or Monte-Carlo
+advantages (lambda = 1), and the latter with a pull toward pi_BC."""
+SCHEME = SCHEMES["replay-mc"]
 """The online-improvement scheme of line 6 in the headline runs (chosen by the search)."""
 
 
@@ -111,16 +114,22 @@ class Setup:
     tie: str = "mean"
     scale: float = 1.0
     methods: tuple = METHODS
+    env_key: dict = field(default_factory=dict)
+    """what identifies the environment's code (``experts.env_fingerprint``), if known"""
 
     def params(self) -> dict:
-        """What determines a trial's result (the cache key), weights included by hash."""
+        """What determines a trial's result (the cache key): weights and code by digest."""
+        from . import finetune, ucb
+        from .experts import code_hash
+
         h = hashlib.sha256()
         for sd in (*self.policies, self.direct_imitation):
             for name in sorted(sd):
                 h.update(name.encode() + sd[name].detach().cpu().numpy().tobytes())
         d = {k: v for k, v in asdict(self).items() if k not in ("policies", "direct_imitation")}
         d["make_env"] = getattr(self.make_env, "__qualname__", repr(self.make_env))
-        return {**d, "weights": h.hexdigest(), "seed": SEED}
+        code = code_hash(finetune, ucb, schedule, output_arm, algorithm1, method_arms, run_trial, PoolArm)
+        return {**d, "weights": h.hexdigest(), "code": code, "seed": SEED}
 
 
 def schedule(trial: int, episodes: int, p_context: Sequence[float]) -> list[tuple[int, int]]:
@@ -263,23 +272,27 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int = 1, schedul
 def racing_setup(profile: str | None = None, **overrides) -> Setup:
     """The :class:`Setup` of the racing experiment from the basis policies and Table 2."""
     from .basis import load_basis, table2
+    from .experts import env_fingerprint
 
     budget, b, t2 = select(BUDGETS, profile), load_basis(profile), table2(profile)
     return Setup(policies=tuple(p.state_dict() for p in b.policies),
                  direct_imitation=b.direct_imitation.state_dict(), policy_kwargs=dict(b.policy_kwargs),
                  lower=tuple(map(float, t2.lower)), upper=tuple(map(float, t2.upper)),
                  gamma=float(b.gamma), episodes=budget.episodes, eval_every=budget.eval_every,
-                 eval_per_context=budget.eval_per_context, **overrides)
+                 eval_per_context=budget.eval_per_context, env_key=env_fingerprint(ENV_ID), **overrides)
 
 
 def oracle_params(profile: str | None = None) -> dict:
     """What determines the oracle (its cache key)."""
     from .basis import load_basis
 
+    from . import finetune
+    from .experts import code_hash, env_fingerprint
+
     budget, b = select(BUDGETS, profile), load_basis(profile)
-    return {"env": ENV_ID, "p_straight": P_STRAIGHT, "steps": budget.oracle_steps, "seed": SEED,
-            "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
-            "eval_per_context": budget.eval_per_context}
+    return {"env": env_fingerprint(ENV_ID), "p_straight": P_STRAIGHT, "steps": budget.oracle_steps,
+            "seed": SEED, "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
+            "eval_per_context": budget.eval_per_context, "code": code_hash(finetune.Evaluator, load_oracle)}
 
 
 def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int = 1,
