@@ -217,7 +217,7 @@ def _names(k: int) -> list[str]:
 def _basis_params(eb, bb: BasisBudget, env_id: str) -> dict:
     return {"dataset": experts._dataset_params(eb, env_id), "basis": asdict(bb), "policy": POLICY_KWARGS,
             "code": experts.code_hash(trajectory_features, choose_k, cluster_trajectories, returns_to_go,
-                                      new_policy, behaviour_clone, _build_basis)}
+                                      new_policy, behaviour_clone, experts.track_returns, _build_basis)}
 
 
 def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
@@ -233,11 +233,7 @@ def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
             report["accuracy"][name], drivers[name] = [acc_test, acc_train], policy
         # diagnostic: every clone and every expert driven on each track (U forced)
         drivers |= {f"expert_{u}": m for u, m in experts.load_experts(budget=eb, env_id=env_id).items()}
-        for name, pol in drivers.items():
-            report["track_returns"][name] = [
-                [float(r.returns.mean()), float(r.finished.mean())]
-                for u in (0, 1) for r in [simulate(policy_probs(pol), env_id, bb.track_episodes,
-                                                   seed=bb.seed + 50 + u, context=u)]]
+        report["track_returns"] = experts.track_returns(drivers, bb.track_episodes, bb.seed + 50, env_id)
         np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
                  returns=data.returns, gamma=data.gamma)
         (folder / "report.json").write_text(json.dumps(report, indent=1))

@@ -412,6 +412,14 @@ def load_hidden_contexts(profile: str | None = None, *, budget: ExpertBudget | N
     return np.load(_dataset_folder(profile, budget, env_id) / "hidden_contexts.npy")
 
 
+def track_returns(policies: dict, episodes: int, seed: int, env_id: str = ENV_ID) -> dict[str, list[list[float]]]:
+    """Diagnostic: each policy (name -> policy) driven ``episodes`` times on each track, U
+    forced; name -> per track u, [mean V, finish rate]. Not something the learner can do."""
+    return {name: [[float(r.returns.mean()), float(r.finished.mean())] for u in (0, 1)
+                   for r in [simulate(policy_probs(pol), env_id, episodes, seed=seed + u, context=u)]]
+            for name, pol in policies.items()}
+
+
 # ---------------------------------------------------------------- figures
 TRACK_NAMES = {0: "straight", 1: "curved"}
 
