@@ -32,7 +32,7 @@ browser-deps:
 	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium chromium-driver >/dev/null; }
 
 test: $(STAMP) browser-deps
-	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(PY) -m pytest -q
+	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15
 	rm -rf .test_build
 	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output .test_build .
 	BOOK_HTML=.test_build/_build/html $(PY) -m pytest -q tests/browser

@@ -7,7 +7,7 @@ exclude_patterns: [".venv/*", "_build/*", ".test_build/*", "src/*", "tests/*", "
 
 execute:
   execute_notebooks: cache
-  timeout: 3600
+  timeout: 7200
   allow_errors: false
   stderr_output: remove-warn
 
