@@ -82,6 +82,7 @@ def built(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("COMPANION_CACHE", str(root))
         mp.setattr(experts, "PPO_KWARGS", TINY_PPO)
+        mp.setattr(experts, "N_ENVS", 1)
         basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     _BUILT.append(root)
     return root
@@ -94,6 +95,7 @@ def cache(built, tmp_path, monkeypatch):
     shutil.copytree(built, root)
     monkeypatch.setenv("COMPANION_CACHE", str(root))
     monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
+    monkeypatch.setattr(experts, "N_ENVS", 1)
     return root
 
 
@@ -116,7 +118,8 @@ def test_dataset_has_no_context_field(cache):
         assert v == pytest.approx(np.sum(r * GAMMA ** np.arange(len(r))))
 
 
-def test_same_seed_same_expert_weights():
+def test_same_seed_same_expert_weights(monkeypatch):
+    monkeypatch.setattr(experts, "N_ENVS", 2)
     kw = dict(context=1, timesteps=512, seed=5, env_id=STAND_IN, ppo_kwargs=TINY_PPO)
     (a, curve_a), (b, curve_b) = experts.train_expert(**kw), experts.train_expert(**kw)
     sa, sb = a.policy.state_dict(), b.policy.state_dict()
@@ -157,6 +160,7 @@ def test_environment_change_changes_the_key(monkeypatch):
 def test_unreliable_expert_raises(tmp_path, monkeypatch):
     monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
     monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
+    monkeypatch.setattr(experts, "N_ENVS", 1)
     weak = dataclasses.replace(TINY, timesteps=(128, 128), eval_episodes=5, min_finish_rate=1.0)
     with pytest.raises(experts.ExpertUnreliable, match="U=0"):
         experts.load_experts(budget=weak, env_id=STAND_IN)

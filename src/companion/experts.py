@@ -65,13 +65,21 @@ class ExpertBudget:
 
 
 BUDGETS = {
-    "ci": ExpertBudget(timesteps=(40_960, 122_880), eval_episodes=40, min_finish_rate=0.95, n_episodes=120),
-    "full": ExpertBudget(timesteps=(61_440, 245_760), eval_episodes=200, min_finish_rate=0.95, n_episodes=300),
+    "ci": ExpertBudget(timesteps=(49_152, 196_608), eval_episodes=40, min_finish_rate=0.95, n_episodes=120),
+    "full": ExpertBudget(timesteps=(98_304, 655_360), eval_episodes=200, min_finish_rate=0.95, n_episodes=300),
 }
 
-PPO_KWARGS: dict = dict(n_steps=2048, batch_size=64, n_epochs=10, learning_rate=3e-4,
+N_ENVS = 8
+"""environment copies per PPO rollout (a DummyVecEnv: one process, one torch thread)"""
+PPO_KWARGS: dict = dict(n_steps=256, batch_size=256, n_epochs=10, learning_rate=3e-4,
                         gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)
-"""PPO settings shared by both experts (SB3 defaults; gamma is racing.GAMMA)."""
+"""PPO settings shared by both experts; gamma is the environment's GAMMA.
+
+SB3's defaults except for the batching: 8 copies x 256 steps make the same 2,048-step
+rollout as SB3's 1 x 2,048, but the policy acts on 8 observations at once and each epoch
+takes 8 minibatches of 256 instead of 32 of 64. Measured on the racing environment
+(benchmarks/bench_pipeline.py, chapter 05): about 3x the steps per second, and a curved-
+track expert that keeps getting faster where SB3's defaults stalled on a slow, safe lap."""
 POLICY_KWARGS: dict = dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))
 """The actor-critic architecture of the experts and of every basis policy."""
 
@@ -254,7 +262,7 @@ def train_expert(context: int, timesteps: int, seed: int, env_id: str = ENV_ID,
     _ensure_registered(env_id)
     torch.set_num_threads(1)
     gamma = env_gamma(env_id)
-    venv = DummyVecEnv([lambda: ForcedContext(gym.make(env_id, p_straight=P_STRAIGHT), context)])
+    venv = DummyVecEnv([lambda: ForcedContext(gym.make(env_id, p_straight=P_STRAIGHT), context)] * N_ENVS)
     model = PPO("MlpPolicy", venv, gamma=gamma, seed=seed, device="cpu", verbose=0,
                 policy_kwargs=POLICY_KWARGS, **(PPO_KWARGS if ppo_kwargs is None else ppo_kwargs))
     curve = _Curve(gamma, timesteps, f"expert U={context}", progress)
@@ -277,7 +285,8 @@ def policy_probs(policy):
 def _params(budget: ExpertBudget, env_id: str) -> dict:
     import stable_baselines3
 
-    return {"budget": asdict(budget) | {"n_episodes": None}, "ppo": PPO_KWARGS, "policy": POLICY_KWARGS,
+    return {"budget": asdict(budget) | {"n_episodes": None}, "ppo": PPO_KWARGS, "n_envs": N_ENVS,
+            "policy": POLICY_KWARGS,
             "env": env_fingerprint(env_id), "p_straight": P_STRAIGHT, "gamma": env_gamma(env_id),
             "sb3": stable_baselines3.__version__, "torch": torch.__version__,
             "code": code_hash(ForcedContext, _Curve, train_expert, policy_probs, simulate, _build_experts)}
@@ -290,7 +299,9 @@ class Experts:
     models: dict[int, PPO]
     curves: dict[int, np.ndarray]
     report: dict[int, dict]
-    """per context: {"finish_rate", "mean_return", "episodes", "threshold"} on its own track"""
+    """per context, on its own track over ``episodes`` evaluation episodes: finish rate, mean
+    return and steps with sampled actions (as in the dataset; "finish_rate" is checked
+    against "threshold") and the same with greedy (argmax) actions, for comparison"""
 
 
 def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool):
@@ -298,13 +309,15 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
 
     def one(u: int, folder: Path) -> None:
         model, curve = train_expert(u, budget.timesteps[u], budget.seed + u, env_id, progress=progress)
-        ev = simulate(policy_probs(model), env_id, budget.eval_episodes, seed=budget.seed + 10_000 * (u + 1),
-                      context=u, sample=True)
+        ev, greedy = (simulate(policy_probs(model), env_id, budget.eval_episodes, context=u, sample=sample,
+                               seed=budget.seed + 10_000 * (u + 1)) for sample in (True, False))
         model.save(folder / f"expert_{u}.zip")
         np.save(folder / f"curve_{u}.npy", curve)
         (folder / f"report_{u}.json").write_text(json.dumps({
             "finish_rate": float(ev.finished.mean()), "mean_return": float(ev.returns.mean()),
-            "episodes": budget.eval_episodes, "threshold": budget.min_finish_rate}))
+            "mean_steps": float(ev.lengths.mean()), "episodes": budget.eval_episodes,
+            "threshold": budget.min_finish_rate, "greedy_finish_rate": float(greedy.finished.mean()),
+            "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean())}))
 
     def build(folder: Path) -> None:
         Parallel(n_jobs=min(jobs, 2))(delayed(one)(u, folder) for u in (0, 1))
