@@ -59,26 +59,24 @@ class TransferBudget:
 
 
 BUDGETS = {
-    "ci": TransferBudget(trials=4, episodes=60, eval_every=20, eval_per_context=8,
+    "ci": TransferBudget(trials=4, episodes=60, eval_every=20, eval_per_context=10,
                          oracle_steps=40_000, sensitivity_trials=40, pool_per_context=40),
-    "full": TransferBudget(trials=10, episodes=300, eval_every=20, eval_per_context=30,
+    "full": TransferBudget(trials=10, episodes=300, eval_every=25, eval_per_context=25,
                            oracle_steps=1_000_000, sensitivity_trials=200, pool_per_context=200),
 }
 
 SCHEMES = {
     "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
     "tiny-lr": Finetune(lr=1e-5, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
-    "replay-gae": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
-    "replay-mc": Finetune(lr=1e-4, update_every=8, replay=32, epochs=4, minibatch=256, critic_warmup=8,
-                          gae_lambda=1.0),
-    "replay-mc+anchor": Finetune(lr=1e-4, update_every=8, replay=32, epochs=4, minibatch=256,
-                                 critic_warmup=8, gae_lambda=1.0, anchor=0.1),
+    "replay-small-step": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
+    "ppo-replay": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256),
+    "ppo-replay+anchor": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256, anchor=0.1),
 }
 """The fine-tuning schemes of the search (:func:`finetune_search`): SB3's PPO defaults on
-one episode at a time (the probe's failure) and the same with a tiny step; PPO on a
-replay of recent episodes with a warmed critic, with GAE(0.95) or Monte-Carlo
-advantages (lambda = 1), and the latter with a pull toward pi_BC."""
-SCHEME = SCHEMES["replay-mc"]
+one episode at a time (the probe's failure) and the same with a tiny step; small steps
+on a short replay with a warmed critic; larger steps on a replay of the last 32 episodes
+of the arm every 8 of its episodes, without and with a pull toward pi_BC."""
+SCHEME = SCHEMES["ppo-replay"]
 """The online-improvement scheme of line 6 in the headline runs (chosen by the search)."""
 
 
@@ -457,8 +455,9 @@ def sensitivity(setup: Setup, pools: np.ndarray, trials: int, best_arm: int,
                     bandit = CausalUCB(len(arms), *bounds, seed=t, scale=c, tie=tie)
                     out = algorithm1(arms, bandit, None, schedule(t, setup.episodes, setup.p_context))
                     shares.append(np.mean(out["arms"] != best_arm))
-                m, lo, hi = mean_ci(shares)
-                rows.append({"tie": tie, "scale": c, "method": method, "share": m, "lo": lo, "hi": hi})
+                m, lo, hi = mean_ci(shares)  # a share lies in [0, 1]: so does its interval
+                rows.append({"tie": tie, "scale": c, "method": method, "share": m,
+                             "lo": max(lo, 0.0), "hi": min(hi, 1.0)})
     return pd.DataFrame(rows)
 
 
