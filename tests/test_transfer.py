@@ -153,6 +153,7 @@ def test_algorithm1_loop_records_every_episode():
     arms, bandit = transfer.method_arms(setup, "causal_ucb", env, seed=0)
     episodes = transfer.schedule(0, setup.episodes, setup.p_context)
     out = transfer.algorithm1(arms, bandit, env, episodes, lambda p: 0.5, setup.eval_every)
+    assert np.all(out["evals"] == 0.5)
     assert list(out["arms"][:2]) == [0, 1]  # line 2: every arm once
     assert out["returns"].shape == (24,) and out["evals"].shape == (3,)
     assert np.array_equal(out["contexts"], [u for _, u in episodes])
@@ -175,6 +176,8 @@ def test_trial_is_reproducible_and_methods_share_contexts():
     assert np.array_equal(a["ucb"]["contexts"], a["direct_imitation"]["contexts"])
     assert not np.array_equal(a["ucb"]["contexts"], transfer.run_trial(setup, 2)["ucb"]["contexts"])
     assert set(a["direct_imitation"]["arms"]) == {0}
+    by_context = a["causal_ucb"]["evals_by_context"]   # (checkpoints, contexts), weighted by P(U)
+    assert by_context.shape == (2, 2) and np.allclose(by_context @ [0.7, 0.3], a["causal_ucb"]["evals"])
 
 
 def test_trials_are_cached_and_parallel_matches_serial(cache):
@@ -214,6 +217,8 @@ def test_smooth_settle_and_ci():
     at = np.array([10, 20, 30, 40, 50])
     assert transfer.settle(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
     assert transfer.settle(np.ones(5), at) == 10
+    assert transfer.reach(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at, 0.9) == 30
+    assert transfer.reach(np.zeros(5), at, 0.9) == 60  # never: E + M
     m, lo, hi = transfer.mean_ci([1.0, 2.0, 3.0])
     assert m == 2.0 and np.isclose(hi - m, 4.302652729911275 / np.sqrt(3))  # t_{0.975, 2} * sd / sqrt(n)
 
@@ -230,8 +235,10 @@ def synthetic_result(n=10, E=40, seed=0) -> transfer.TransferResult:
             arms[:] = 0
         returns = level + wander * rng.standard_normal((n, E)) - 0.3 * (arms == 0)
         evals = level + np.linspace(0, 0.1, 4) + 0.01 * rng.standard_normal((n, 4))
-        runs[m] = {"returns": returns, "arms": arms, "contexts": np.zeros((n, E), int), "evals": evals}
-    return transfer.TransferResult("ci", runs, np.array([10, 20, 30, 40]), 0.5, np.array([0.0, 0.4]), -0.1)
+        runs[m] = {"returns": returns, "arms": arms, "contexts": np.zeros((n, E), int), "evals": evals,
+                   "evals_by_context": np.stack([evals + 0.1, evals - 0.2], axis=-1)}
+    return transfer.TransferResult("ci", runs, np.array([10, 20, 30, 40]), 0.5, np.array([0.0, 0.4]), -0.1,
+                                   np.array([[0.1, -0.2], [0.5, 0.2], [0.0, -0.3]]))
 
 
 def test_result_table_claims_and_json():
@@ -244,6 +251,11 @@ def test_result_table_claims_and_json():
     assert claims["fewer episodes on the worse arm than ucb"] and claims["beats direct imitation"]
     assert claims["less variance than ucb"] and claims["improves on the best basis policy"]
     assert claims["closes half the gap to the oracle"]   # 0.4 + 0.1 reaches the oracle's 0.5
+    assert res.halfway == 0.45 and claims["fewer episodes than direct_imitation"]  # DI never gets there
+    ctx = res.by_context()
+    assert list(ctx.index) == ["mu_0 at start", "mu_1 at start", "pi_DI at start",
+                               "causal_ucb at end", "ucb at end", "direct_imitation at end"]
+    assert np.isclose(ctx.loc["ucb at end", "U=1"], res.runs["ucb"]["evals"][:, -1].mean() - 0.2)
     doc = json.loads(json.dumps(res.to_json()))
     assert doc["best_arm"] == 1 and len(doc["methods"]["ucb"]["arms"]) == 10
     assert len(doc["methods"]["direct_imitation"]["returns"][0]) == 40

@@ -196,14 +196,21 @@ def run_trial(setup: Setup, trial: int) -> dict[str, dict[str, np.ndarray]]:
     """One trial: every method of ``setup`` on the same contexts and episode seeds."""
     torch.set_num_threads(1)
     env = setup.make_env()
-    evaluate = Evaluator(setup.make_env, setup.p_context, setup.eval_per_context, setup.gamma)
+    evaluator = Evaluator(setup.make_env, setup.p_context, setup.eval_per_context, setup.gamma)
     episodes = schedule(trial, setup.episodes, setup.p_context)
     out = {}
     for m, method in enumerate(setup.methods):
+        by_context = []
+
+        def evaluate(policy) -> float:  # mixed value; the value in each context is kept too
+            by_context.append(evaluator.returns(policy).mean(axis=1))
+            return float(evaluator.p @ by_context[-1])
+
         start = time.perf_counter()
         arms, bandit = method_arms(setup, method, env, seed=1000 * trial + m)
         out[method] = algorithm1(arms, bandit, env, episodes, evaluate, setup.eval_every)
         out[method]["seconds"] = np.array(time.perf_counter() - start)
+        out[method]["evals_by_context"] = np.array(by_context)
     return out
 
 
@@ -412,7 +419,8 @@ def reference(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:
     """Start values of the basis policies and pi_DI on the evaluation seeds, and return pools.
 
     ``basis_values[k]``: mixed value of mu_k before any online episode (the same
-    :class:`Evaluator` as the checkpoints); ``pools[k]``: ``pool_per_context`` returns of
+    :class:`Evaluator` as the checkpoints); ``by_context``: the value of each mu_k, then
+    of pi_DI, in each context; ``pools[k]``: ``pool_per_context`` returns of
     the frozen mu_k in each context on other seeds, for :func:`sensitivity`.
     """
     params = {**setup.params(), "pool_per_context": pool_per_context}
@@ -424,9 +432,10 @@ def reference(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:
                     for sd in (*setup.policies, setup.direct_imitation)]
         ev = Evaluator(setup.make_env, setup.p_context, setup.eval_per_context, setup.gamma)
         pool = Evaluator(setup.make_env, setup.p_context, pool_per_context, setup.gamma, seed=20_000)
-        values = [ev(p) for p in policies]
+        by_context = np.array([ev.returns(p).mean(axis=1) for p in policies])
+        values = by_context @ ev.p
         np.savez(folder / "reference.npz", basis_values=values[:-1], di_value=values[-1],
-                 pools=np.stack([pool.returns(p) for p in policies[:-1]]))
+                 by_context=by_context, pools=np.stack([pool.returns(p) for p in policies[:-1]]))
 
     def load(folder: Path) -> dict:
         with np.load(folder / "reference.npz") as z:
@@ -484,6 +493,12 @@ def smooth(returns: np.ndarray, window: int) -> np.ndarray:
     return c / np.minimum(np.arange(1, returns.shape[-1] + 1), window)
 
 
+def reach(curve: np.ndarray, at: np.ndarray, level: float) -> float:
+    """First checkpoint episode at which ``curve`` reaches ``level``; E + M if it never does."""
+    hit = np.flatnonzero(curve >= level)
+    return float(at[hit[0]]) if len(hit) else float(at[-1] + (at[1] - at[0] if len(at) > 1 else at[0]))
+
+
 def settle(curve: np.ndarray, at: np.ndarray, tol: float = 0.05) -> float:
     """First checkpoint episode after which ``curve`` stays within ``tol`` of its final value."""
     far = np.flatnonzero(np.abs(curve - curve[-1]) > tol)
@@ -504,6 +519,8 @@ class TransferResult:
     """mixed value of each basis policy before any online episode"""
     di_value: float
     """mixed value of pi_DI before any online episode"""
+    start_by_context: np.ndarray | None = None
+    """value in each context at the start: one row per basis policy, then pi_DI"""
     window: int = 20
     """moving-average window of the per-episode return curves"""
     sens: object = field(default=None, repr=False)
@@ -521,10 +538,17 @@ class TransferResult:
     def trials(self) -> int:
         return self.runs[METHODS[0]]["returns"].shape[0]
 
+    @property
+    def halfway(self) -> float:
+        """The level halfway from the best basis policy's start value to the oracle's value."""
+        best = self.basis_values.max()
+        return float(best + 0.5 * (self.oracle_value - best))
+
     def per_trial(self, method: str) -> dict[str, np.ndarray]:
         """One number per trial for each statistic of the table."""
         r = self.runs[method]
         return {"final": r["evals"][:, -1],
+                "reach": np.array([reach(c, self.eval_at, self.halfway) for c in r["evals"]]),
                 "regret": (self.oracle_value - r["returns"]).sum(axis=1),
                 "worse": (r["arms"] != self.best_arm).mean(axis=1) if method != "direct_imitation"
                 else np.full(self.trials, np.nan),
@@ -554,7 +578,8 @@ class TransferResult:
             s = self.per_trial(m)
             row = {"method": m}
             for key, name in (("final", "final return"), ("regret", "cumulative regret"),
-                              ("worse", "share on worse arm"), ("settle", "episodes to settle")):
+                              ("worse", "share on worse arm"), ("reach", "episodes to halfway"),
+                              ("settle", "episodes to settle")):
                 mean, lo, hi = mean_ci(s[key]) if not np.isnan(s[key]).all() else (np.nan,) * 3
                 row.update({name: mean, f"{name} lo": lo, f"{name} hi": hi})
             row["spread"] = self.spread(m)
@@ -574,10 +599,10 @@ class TransferResult:
                          "holds": bool(hi < 0 if want == "<0" else lo > 0)})
 
         for other in ("ucb", "direct_imitation"):
-            paired(f"fewer episodes than {other}", "regret(Alg. 1) - regret(other)",
+            paired(f"fewer episodes than {other}", "halfway(Alg. 1) - halfway(other)",
+                   s["causal_ucb"]["reach"] - s[other]["reach"], "<0")
+            paired(f"less regret than {other}", "regret(Alg. 1) - regret(other)",
                    s["causal_ucb"]["regret"] - s[other]["regret"], "<0")
-            paired(f"settles sooner than {other}", "settle(Alg. 1) - settle(other)",
-                   s["causal_ucb"]["settle"] - s[other]["settle"], "<0")
             est, lo, hi = self.spread_difference("causal_ucb", other)
             rows.append({"claim": f"less variance than {other}", "statistic": "spread(Alg. 1) - spread(other)",
                          "estimate": est, "lo": lo, "hi": hi, "holds": bool(hi < 0)})
@@ -591,6 +616,16 @@ class TransferResult:
         rows.append({"claim": "closes half the gap to the oracle", "statistic": "closure fraction",
                      "estimate": m, "lo": lo, "hi": hi, "holds": bool(m >= 0.5)})
         return pd.DataFrame(rows).set_index("claim")
+
+    def by_context(self):
+        """Value in each context: the start policies, and each method's output at the end."""
+        import pandas as pd
+
+        names = [f"mu_{k} at start" for k in range(len(self.basis_values))] + ["pi_DI at start"]
+        rows = dict(zip(names, self.start_by_context)) if self.start_by_context is not None else {}
+        for m in METHODS:
+            rows[f"{m} at end"] = self.runs[m]["evals_by_context"][:, -1].mean(axis=0)
+        return pd.DataFrame(rows, index=[f"U={u}" for u in range(len(next(iter(rows.values()))))]).T
 
     def to_json(self) -> dict:
         """The --json document (see the issue): returns and arms per trial, per method."""
@@ -606,7 +641,8 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
     runs = {m: {k: np.stack([t[m][k] for t in trials]) for k in trials[0][m]} for m in METHODS}
     n_eval = runs[METHODS[0]]["evals"].shape[1]
     return TransferResult(profile, runs, eval_every * np.arange(1, n_eval + 1), float(oracle_value),
-                          np.asarray(ref["basis_values"], float), float(ref["di_value"]))
+                          np.asarray(ref["basis_values"], float), float(ref["di_value"]),
+                          ref.get("by_context"))
 
 
 def run_experiment(profile: str | None = None, jobs: int = 1, scheduler: str | None = None,
