@@ -22,18 +22,25 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from companion import racing
 
-PPO_KWARGS = dict(n_steps=2048, batch_size=64, n_epochs=10, learning_rate=3e-4,
-                  gamma=racing.GAMMA, gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)
-"""SB3's PPO defaults, with gamma set to the return's discount."""
+PRESETS = {
+    "fast": (8, dict(n_steps=256, batch_size=256, n_epochs=10, learning_rate=3e-4,
+                     gamma=racing.GAMMA, gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)),
+    "sb3": (1, dict(n_steps=2048, batch_size=64, n_epochs=10, learning_rate=3e-4,
+                    gamma=racing.GAMMA, gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)),
+}
+"""(environments in the DummyVecEnv, PPO settings): "sb3" is SB3's defaults on one
+environment; "fast" collects the same 2,048 steps per update from 8 environments in
+larger minibatches (fewer, batched network calls: several times the steps per second)."""
 
 
-def train(context: int, steps: int, seed: int, n_envs: int = 1) -> PPO:
+def train(context: int, steps: int, seed: int, preset: str = "fast") -> PPO:
     """A PPO expert trained only on track ``context`` (P(U = 0) set to 1 or 0)."""
     torch.set_num_threads(1)
+    n_envs, kwargs = PRESETS[preset]
     env = make_vec_env("companion/ContextRacing-v0", n_envs=n_envs, seed=seed,
                        vec_env_cls=DummyVecEnv,
                        env_kwargs={"p_straight": 1.0 if context == 0 else 0.0})
-    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **PPO_KWARGS)
+    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
     return model.learn(total_timesteps=steps)
 
 
@@ -57,17 +64,18 @@ def main(argv=None) -> int:
     p.add_argument("--curve-steps", type=int, default=300_000)
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--episodes", type=int, default=100)
-    p.add_argument("--n-envs", type=int, default=1)
+    p.add_argument("--preset", choices=sorted(PRESETS), default="fast")
     args = p.parse_args(argv)
-    print(f"PPO {PPO_KWARGS}, n_envs={args.n_envs}")
+    n_envs, kwargs = PRESETS[args.preset]
+    print(f"PPO preset {args.preset}: n_envs={n_envs} {kwargs}")
     row("scripted straight_driver", racing.straight_driver, args.episodes, 10_000)
     row("scripted curve_driver", racing.curve_driver, args.episodes, 10_000)
     for seed in args.seeds:
         t = time.perf_counter()
-        mu0 = train(0, args.straight_steps, seed, args.n_envs)
+        mu0 = train(0, args.straight_steps, seed, args.preset)
         t0 = time.perf_counter() - t
         t = time.perf_counter()
-        mu1 = train(1, args.curve_steps, seed, args.n_envs)
+        mu1 = train(1, args.curve_steps, seed, args.preset)
         t1 = time.perf_counter() - t
         print(f"seed {seed}: straight expert {args.straight_steps} steps in {t0:.0f} s, "
               f"curved expert {args.curve_steps} steps in {t1:.0f} s")

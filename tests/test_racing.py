@@ -96,15 +96,20 @@ def test_sensor_readings_match_the_geometry():
 def test_speed_limits_and_turn_rate():
     env = ContextRacingEnv()
     obs, _ = env.reset(seed=0, options={"context": 0})
-    for _ in range(3):
-        obs, *_ = env.step(2)
-    assert obs[1] == pytest.approx(racing.V_MIN)           # cannot stand still
+    assert obs[1] == racing.V_MIN                           # starts slow, cannot stand still
+    obs, *_ = env.step(2)
+    assert obs[1] == racing.V_MIN
+    obs, *_ = env.step(1)
+    assert obs[1] == racing.V_MIN + racing.DV_UP
+    obs, *_ = env.step(2)                                   # braking is slower than speeding up
+    assert obs[1] == pytest.approx(racing.V_MIN + racing.DV_UP - racing.DV_DOWN)
     for _ in range(10):
         obs, *_ = env.step(1)
-    assert obs[1] == pytest.approx(racing.V_MAX)
+    assert obs[1] == racing.V_MAX
     h0 = obs[0]
     obs, *_ = env.step(3)                                   # clockwise = heading decreases
     assert obs[0] - h0 == pytest.approx(-racing.TURN_GAIN / (1 + racing.V_MAX) ** 2, abs=1e-6)
+    assert racing.turn_rate(0.5) > racing.turn_rate(1.0) > racing.turn_rate(2.0)
 
 
 def test_step_reward_and_finish_line():
@@ -220,6 +225,13 @@ def test_scripted_drivers_reproduce_the_paper_ranking():
     do = {n: p * stats[n, 0]["return"] + (1 - p) * stats[n, 1]["return"] for n in own}
     assert do["curve"] > do["straight"]                                    # but do(mu_1) is better
     assert stats["straight", 1]["contacts"] == racing.MAX_CONTACTS         # ends, not pinned for 500
+
+
+def test_speeding_on_open_road_fails_on_the_curved_track():
+    """Braking is slow: a driver cannot slow down in time for a curve it has just seen."""
+    sprint = racing.evaluate(racing.sprint_driver, 1, 10, seed=0)
+    careful = racing.evaluate(racing.curve_driver, 1, 10, seed=0)
+    assert sprint["contacts"] > 5 and sprint["return"] < careful["return"] - 0.5
 
 
 def test_render_and_draw_track():

@@ -9,9 +9,14 @@ are pymunk segment queries. ``import companion.racing`` registers
 
 Both tracks begin with the same corridor and the sensors reach less far than the first
 curve, so the first observation is the same in both contexts: a learner who does not
-see U cannot read it off the start, which is the paper's situation. Rules the paper does
-not print (how a contact is resolved, the cap of ``MAX_CONTACTS`` contact steps, the
-geometry and the dynamics) are this companion's calibration, listed in ``CONSTANTS``.
+see U cannot read it off the start, which is the paper's situation. The car brakes ten
+times slower than it accelerates and its rays see a curve only a few units ahead, so a
+driver cannot slow down in time for a curve it has not seen: one trained on the curved
+track keeps to cornering speed wherever the road might bend, the straight track
+included, while one trained on the straight track races and crashes at the first curve.
+What the paper does not print (the geometry, the dynamics, how a contact is resolved,
+the cap of ``MAX_CONTACTS`` contact steps) is this companion's calibration, listed with
+its origin in ``CONSTANTS``.
 """
 
 from __future__ import annotations
@@ -26,64 +31,68 @@ import numpy as np
 import pymunk
 from gymnasium import spaces
 
-# The car (lengths in track units, angles in radians, times in steps)
-V_MIN = 0.5            # slowest speed, units/step: a car cannot stand still
-V_MAX = 2.0            # fastest speed, units/step
-DV_UP = 0.25           # speed gained by one accelerate action, units/step
-DV_DOWN = 0.025        # speed shed by one decelerate action, units/step
-TURN_GAIN = 0.35       # turn per step is TURN_GAIN / (1 + v)^2 rad: faster turns wider
-CAR_LENGTH = 2.0       # units
-CAR_WIDTH = 1.0        # units
-RAY_ANGLE = math.pi / 4  # side rays point this far left / right of the heading, rad
-RAY_RANGE = 15.0       # sensor range, units; a reading is distance / RAY_RANGE
+# Every constant, with its meaning and where it comes from, is listed in CONSTANTS below.
+# The car: lengths in track units, times in steps, angles in radians
+V_MIN, V_MAX = 0.5, 2.0
+DV_UP, DV_DOWN = 0.25, 0.025
+TURN_GAIN = 0.35
+CAR_LENGTH, CAR_WIDTH = 2.0, 1.0
+RAY_ANGLE, RAY_RANGE = math.pi / 4, 15.0
 # The tracks
-WIDTH = 10.0           # corridor width of both tracks, units
-STRAIGHT_LENGTH = 93.0  # start to finish line of the straight track (U = 0), units
-ARC_RADIUS = 12.0      # centre-line radius of the curved track's three 90-degree arcs
-CURVE_STRAIGHTS = (18.0, 4.0, 4.0, 9.0)  # curved track (U = 1): straight, R, straight, L,
-                                         # straight, R, straight to the finish, units
-ARC_SEGMENTS = 12      # wall segments per arc
-BEHIND = 3.0           # the corridor is closed this far behind the start, units
-BEYOND = 20.0          # walls run on past the finish line (open end), units
-START_JITTER = (0.5, 0.05)  # start offset across the corridor (units), heading (rad): uniform +-
-# The task (paper, Sec. 4)
-P_STRAIGHT = 0.7       # P(U = 0)
-R_FINISH = 1.0         # reward for crossing the finish line (the episode terminates)
-R_CONTACT = -0.08      # reward for a step in contact with a wall
-R_STEP = -0.003        # reward for every other step
-MAX_STEPS = 500        # truncation
-MAX_CONTACTS = 23      # contact steps that end an episode (not in the paper)
-GAMMA = 0.99           # discount of the return V (paper, Sec. 2.2: V = sum_t gamma^t r_t)
+WIDTH = 10.0
+STRAIGHT_LENGTH = 93.0
+ARC_RADIUS = 12.0
+CURVE_STRAIGHTS = (18.0, 4.0, 4.0, 9.0)
+ARC_SEGMENTS, BEHIND, BEYOND = 12, 3.0, 20.0
+START_JITTER = (0.5, 0.05)
+# The task
+P_STRAIGHT = 0.7
+R_FINISH, R_CONTACT, R_STEP = 1.0, -0.08, -0.003
+MAX_STEPS, MAX_CONTACTS = 500, 23
+GAMMA = 0.99
 
-CONSTANTS: dict[str, str] = {
-    "V_MIN": "slowest speed (units/step)", "V_MAX": "fastest speed (units/step)",
-    "DV_UP": "speed gained per accelerate (units/step)",
-    "DV_DOWN": "speed shed per decelerate (units/step)",
-    "TURN_GAIN": "turn per step = TURN_GAIN / (1 + v)^2 (rad)",
-    "CAR_LENGTH": "car length (units)", "CAR_WIDTH": "car width (units)",
-    "RAY_ANGLE": "angle of the side rays from the heading (rad)",
-    "RAY_RANGE": "sensor range (units)", "WIDTH": "corridor width (units)",
-    "STRAIGHT_LENGTH": "start to finish, straight track (units)",
-    "ARC_RADIUS": "centre-line radius of the curves (units)",
-    "CURVE_STRAIGHTS": "straights of the curved track, in order (units)",
-    "ARC_SEGMENTS": "wall segments per 90-degree arc",
-    "BEHIND": "closed corridor behind the start (units)",
-    "BEYOND": "open corridor past the finish (units)",
-    "START_JITTER": "uniform start noise: offset (units), heading (rad)",
-    "P_STRAIGHT": "P(U = 0)", "R_FINISH": "reward at the finish line",
-    "R_CONTACT": "reward per contact step", "R_STEP": "reward per other step",
-    "MAX_STEPS": "truncation (steps)", "MAX_CONTACTS": "contact steps that end an episode",
-    "GAMMA": "discount of the return V",
+_PAPER, _OURS = "paper, Sec. 4", "this companion"
+CONSTANTS: dict[str, tuple[str, str]] = {
+    "V_MIN": ("slowest speed and speed at the start, units/step: the car cannot stop", _OURS),
+    "V_MAX": ("fastest speed, units/step", _OURS),
+    "DV_UP": ("speed gained by one accelerate, units/step", _OURS),
+    "DV_DOWN": ("speed shed by one decelerate, units/step: braking is slow", _OURS),
+    "TURN_GAIN": ("a turn action turns TURN_GAIN / (1 + v)^2 rad: faster turns wider", _OURS),
+    "CAR_LENGTH": ("car length, units", _OURS), "CAR_WIDTH": ("car width, units", _OURS),
+    "RAY_ANGLE": ("side rays point this far left / right of the heading, rad", _OURS),
+    "RAY_RANGE": ("reach of the three rays, units; a reading is distance / RAY_RANGE", _OURS),
+    "WIDTH": ("corridor width of both tracks, units", _OURS),
+    "STRAIGHT_LENGTH": ("start to finish line, straight track (U = 0), units", _OURS),
+    "ARC_RADIUS": ("centre-line radius of the three 90-degree curves (U = 1), units", _OURS),
+    "CURVE_STRAIGHTS": ("straights of the curved track: before the right, left, right "
+                        "curves and to the finish, units", _OURS),
+    "ARC_SEGMENTS": ("wall segments per curve", _OURS),
+    "BEHIND": ("the corridor is closed this far behind the start, units", _OURS),
+    "BEYOND": ("the walls run on (open) this far past the finish line, units", _OURS),
+    "START_JITTER": ("start offset across the corridor (units) and heading (rad), "
+                     "uniform in +-", _OURS),
+    "P_STRAIGHT": ("P(U = 0), the probability of the straight track", _PAPER),
+    "R_FINISH": ("reward for crossing the finish line (terminates)", _PAPER),
+    "R_CONTACT": ("reward for a step in contact with a wall", _PAPER),
+    "R_STEP": ("reward for every other step", _PAPER),
+    "MAX_STEPS": ("steps before truncation", _PAPER),
+    "MAX_CONTACTS": ("contact steps that terminate an episode", _OURS),
+    "GAMMA": ("discount of the return V = sum_t GAMMA^t r_t (paper: gamma <= 1)", _OURS),
 }
-"""Every constant of the environment and its meaning (the chapter tabulates it)."""
+"""Name -> (meaning, origin) of every constant; the chapter tabulates it with the values."""
 
 ACTIONS = ("keep speed", "accelerate", "decelerate", "turn clockwise", "turn counter-clockwise")
 """The paper's action set, in its order (Sec. 4)."""
 SENSORS = ("ahead-left", "ahead", "ahead-right")
-OBSERVATION = ("heading", "speed", *(f"last action {a}" for a in range(5)), *SENSORS)
+OBSERVATION = ("heading", "speed", *(f"last action {a}: {ACTIONS[a]}" for a in range(5)), *SENSORS)
 """Names of the observation's entries, index by index."""
 
 _WALL = 0b1
+
+
+def turn_rate(v: float) -> float:
+    """Heading change of one turn action at speed ``v``, rad: the faster, the wider."""
+    return TURN_GAIN / (1.0 + v) ** 2
 
 
 def discounted_return(rewards: Sequence[float], gamma: float = GAMMA) -> float:
@@ -162,55 +171,55 @@ class ContextRacingEnv(gym.Env):
     """A car on a straight (U = 0) or a curved (U = 1) track; U is hidden from the policy.
 
     **Description.** The racing experiment of Liu et al. (L4DC 2021), Sec. 4 and Fig. 2a,
-    rebuilt in pymunk. At each reset U ~ Bernoulli with P(U = 0) = ``p_straight``; the
-    car starts at rest speed ``V_MIN`` at the start of a corridor that both tracks share.
+    rebuilt in pymunk. At each reset U ~ Bernoulli with P(U = 0) = ``p_straight``, and
+    the car starts at speed ``V_MIN`` in the corridor both tracks share.
 
-    **Action space.** ``Discrete(5)``, the paper's order: 0 keep speed, 1 accelerate
-    (+DV_UP), 2 decelerate (-DV_DOWN), 3 turn clockwise, 4 turn counter-clockwise (by
-    ``TURN_GAIN / (1 + v)^2`` rad). Speed stays in [V_MIN, V_MAX].
+    **Action space.** ``Discrete(5)`` in the paper's order: 0 keep speed, 1 accelerate
+    (+DV_UP), 2 decelerate (-DV_DOWN, ten times slower), both within [V_MIN, V_MAX];
+    3 turn clockwise, 4 turn counter-clockwise, by ``TURN_GAIN / (1 + v)^2`` rad. The car
+    then moves ``v`` units along its heading.
 
-    **Observation space.** ``Box`` of 10 float32 (paper: orientation, velocity, last
-    action, sensors):
+    **Observation space.** ``Box`` of 10 float32, the paper's "orientation, velocity,
+    last-step action, and the sensor measurements":
 
-    ===  ===========================================  ======  =====
-    idx  meaning                                      min     max
-    ===  ===========================================  ======  =====
-    0    heading: angle from the start direction,     -pi     pi
-         counter-clockwise positive, rad
-    1    speed, units/step                            V_MIN   V_MAX
-    2-6  last action, one-hot (all 0 after reset)     0       1
-    7    ahead-left sensor: wall distance / RAY_RANGE  0       1
-    8    ahead sensor                                 0       1
-    9    ahead-right sensor                           0       1
-    ===  ===========================================  ======  =====
+    ===  ==================================================  ======  =====
+    idx  meaning                                             min     max
+    ===  ==================================================  ======  =====
+    0    heading from the start direction, rad, ccw > 0      -pi     pi
+    1    speed, units/step                                   V_MIN   V_MAX
+    2-6  last action, one-hot (all 0 after a reset)          0       1
+    7    ahead-left ray: distance to a wall / RAY_RANGE      0       1
+    8    ahead ray                                           0       1
+    9    ahead-right ray                                     0       1
+    ===  ==================================================  ======  =====
 
-    The heading is measured in one frame for both tracks, which start alike, so the first
-    observation does not reveal U; along the curved track it tells how far round the
-    curves the car has come. A sensor reads 1 when no wall is within ``RAY_RANGE``.
+    The heading is measured in one frame for both tracks, which start alike, and the rays
+    do not reach the first curve from the start: the first observation is the same for
+    U = 0 and U = 1. A ray reads 1 when no wall is within ``RAY_RANGE``.
 
     **Rewards.** ``R_FINISH`` (+1) on crossing the finish line, ``R_CONTACT`` (-0.08) on
     a step in contact with a wall, ``R_STEP`` (-0.003) on every other step.
 
-    **Contacts.** A step whose new pose would overlap a wall (pymunk shape query) is a
-    contact: the car stays where it was and keeps its speed; it turns in place if that
-    pose is free. The car can neither stop nor brake on a wall.
+    **Contacts.** A step whose new pose would overlap a wall (a pymunk shape query) is a
+    contact: the car stays where it was and keeps its speed (it cannot brake on a wall);
+    it turns on the spot if that pose is free.
 
     **Episode end.** Terminated on crossing the finish line or at the ``MAX_CONTACTS``-th
-    contact step (a rule of this companion, not the paper's); truncated after
-    ``max_steps`` (500) steps.
+    contact step (this companion's rule, not the paper's); truncated after ``max_steps``.
 
     **Arguments.** ``p_straight`` = P(U = 0) in [0, 1]; ``render_mode`` None or
-    ``"rgb_array"``; ``max_steps``. ``reset(options={"context": u})`` forces U = u.
+    ``"rgb_array"``; ``max_steps`` (500). ``reset(options={"context": u})`` forces U = u;
     ``info["context"]`` reports U, for evaluation only.
 
-    **Version history.** v0: this calibration.
+    **Version history.** v0: the calibration in ``CONSTANTS``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, p_straight: float = P_STRAIGHT, render_mode: str | None = None,
                  max_steps: int = MAX_STEPS):
-        if not (isinstance(p_straight, (int, float, np.floating)) and 0.0 <= p_straight <= 1.0):
+        if isinstance(p_straight, (bool, np.bool_)) or not (
+                isinstance(p_straight, (int, float, np.integer, np.floating)) and 0.0 <= p_straight <= 1.0):
             raise ValueError(f"p_straight={p_straight!r} must be a probability in [0, 1]")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode={render_mode!r} must be None or 'rgb_array'")
@@ -283,13 +292,12 @@ class ContextRacingEnv(gym.Env):
             raise ValueError(f"action={action!r} is not in the action space {self.action_space}")
         x0, y0, th, v = self._pose
         if a == 1:
-            v = min(v + DV_UP, V_MAX)
+            v = round(min(v + DV_UP, V_MAX), 9)
         elif a == 2:
-            v = max(v - DV_DOWN, V_MIN)
-        elif a == 3:
-            th -= TURN_GAIN / (1.0 + v) ** 2
-        elif a == 4:
-            th += TURN_GAIN / (1.0 + v) ** 2
+            v = round(max(v - DV_DOWN, V_MIN), 9)
+        elif a >= 3:
+            turn = turn_rate(v)
+            th += turn if a == 4 else -turn
         if th > math.pi or th < -math.pi:
             th = (th + math.pi) % (2 * math.pi) - math.pi
         phi = math.pi / 2 + th
@@ -390,31 +398,34 @@ def evaluate(policy: Callable[[np.ndarray], int], context: int | None, episodes:
 # Scripted drivers: observation -> action, context-unaware like the learner
 def straight_driver(obs: np.ndarray) -> int:
     """Full speed, holding the start heading: fast on the straight track, lost on curves."""
-    half_turn = 0.5 * TURN_GAIN / (1.0 + obs[1]) ** 2
+    half_turn = 0.5 * turn_rate(float(obs[1]))
     if abs(obs[0]) > half_turn:
         return 3 if obs[0] > 0 else 4
     return 1 if obs[1] < V_MAX else 0
 
 
-def wall_follower(v_target: float = 0.9, balance: float = 0.08,
-                  caution: float = 0.7) -> Callable[[np.ndarray], int]:
-    """A careful driver: hold ``v_target``, steer to the side whose sensors see more room.
+def wall_follower(v_target: float = 1.0, balance: float = 0.08,
+                  v_open: float | None = None) -> Callable[[np.ndarray], int]:
+    """A wall follower: turn towards the side whose ray sees more room when the side rays
+    differ by more than ``balance``; hold ``v_target``, or ``v_open`` while the road looks
+    straight (ahead ray clear, side rays balanced)."""
+    v_open = v_target if v_open is None else v_open
 
-    It turns when the side sensors differ by more than ``balance``, or by any amount
-    when the ahead sensor reads below ``caution``; else it regulates its speed.
-    """
     def drive(obs: np.ndarray) -> int:
         left, ahead, right = obs[7], obs[8], obs[9]
-        if obs[1] > v_target + DV_UP - 1e-6:
+        goal = v_open if ahead >= 1.0 and abs(left - right) <= balance else v_target
+        if obs[1] > goal + 1e-9:
             return 2
-        if abs(left - right) > (1e-3 if ahead < caution else balance):
+        if abs(left - right) > balance:
             return 4 if left > right else 3
-        return 1 if obs[1] < v_target - 1e-6 else 0
+        return 1 if obs[1] + DV_UP <= goal + 1e-9 else 0
     return drive
 
 
 curve_driver = wall_follower()
-"""The careful wall-following driver used by the chapter and the tests."""
+"""The careful driver: a wall follower at cornering speed, wherever it is."""
+sprint_driver = wall_follower(v_open=V_MAX)
+"""Speeds while the road looks straight and brakes when a curve shows: too late."""
 
 
 def random_driver(seed: int) -> Callable[[np.ndarray], int]:
@@ -434,6 +445,7 @@ def draw_track(ax, context: int, trajectories: Sequence | None = None, *,
     if context not in TRACKS:
         raise ValueError(f"context={context!r} must be 0 (straight) or 1 (curved)")
     t = TRACKS[context]
+    ax.plot(t.centre[:, 0], t.centre[:, 1], color="0.8", lw=0.8, ls="--")
     for wall in (t.left, t.right):
         ax.plot(wall[:, 0], wall[:, 1], color="black", lw=1.5)
     ax.plot(*np.array([t.left[0], t.right[0]]).T, color="black", lw=1.5)
@@ -461,3 +473,59 @@ def draw_track(ax, context: int, trajectories: Sequence | None = None, *,
     if title:
         ax.set_title(title, fontsize=10)
     return ax
+
+
+# For the chapter: budgets, tables and a film strip
+@dataclass(frozen=True)
+class RacingBudget:
+    """Episodes per driver and track in the chapter's comparison."""
+
+    episodes: int
+
+
+BUDGETS = {"ci": RacingBudget(episodes=20), "full": RacingBudget(episodes=200)}
+
+
+def constants_frame():
+    """Every constant of the environment: name, value, meaning, origin (a DataFrame)."""
+    import pandas as pd
+
+    rows = [(n, repr(globals()[n]) if isinstance(globals()[n], tuple) else globals()[n], m, o)
+            for n, (m, o) in CONSTANTS.items()]
+    return pd.DataFrame(rows, columns=["constant", "value", "meaning", "from"]).set_index("constant")
+
+
+def observation_frame(obs: np.ndarray | None = None):
+    """The observation's entries: index, name, bounds, and the values of ``obs`` if given."""
+    import pandas as pd
+
+    space = ContextRacingEnv().observation_space
+    df = pd.DataFrame({"entry": OBSERVATION, "min": space.low, "max": space.high})
+    if obs is not None:
+        df["value"] = obs
+    return df.rename_axis("index")
+
+
+def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
+    """One row per (driver, track) of :func:`evaluate` results (a DataFrame)."""
+    import pandas as pd
+
+    rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
+             "mean V": s["return"], "se": s["se"], "finish rate": s["finish_rate"],
+             "steps": s["steps"], "contact steps": s["contacts"]} for (name, u), s in stats.items()]
+    return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
+
+
+def film(policy: Callable[[np.ndarray], int], seed: int, context: int,
+         frames: int = 6) -> tuple[list[np.ndarray], np.ndarray]:
+    """Rendered images at ``frames`` evenly spaced steps of one episode, and those steps."""
+    env = ContextRacingEnv(render_mode="rgb_array")
+    length = rollout(env, policy, seed, context).steps
+    steps = np.linspace(0, length, frames).round().astype(int)
+    obs, _ = env.reset(seed=seed, options={"context": context})
+    images = [env.render()] if steps[0] == 0 else []
+    for t in range(1, length + 1):
+        obs, *_ = env.step(policy(obs))
+        if t in steps:
+            images.append(env.render())
+    return images, steps
