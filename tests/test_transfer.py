@@ -287,3 +287,12 @@ def test_cache_key_follows_scheme_weights_and_settings():
     assert a.params() != stand_in_setup(tie="random").params()
     assert a.params() != stand_in_setup(policies=(stand_in_policy(1, 0), stand_in_policy(2, 9))).params()
     assert len(a.params()["code"]) == 16
+
+
+def test_tie_share_replays_the_bandit():
+    setup = stand_in_setup(lower=(-1.0, -1.0), upper=(0.1, 0.1))
+    run = {"arms": np.array([[0, 1, 1, 1, 1]]), "returns": np.array([[0.0, 0.5, 0.5, 0.5, 0.5]])}
+    # three choices after line 2: at i = 1, f(1) = log 1 = 0 leaves arm 0's index at 0 < cap 0.1;
+    # at i = 2, 3 both indices (0 + bonus, 0.5 + bonus) exceed the cap: ties
+    assert np.allclose(transfer.tie_share(run, setup), [2 / 3])
+    assert np.allclose(transfer.tie_share(run, setup, bounded=False), [0.0])

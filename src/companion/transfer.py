@@ -192,6 +192,26 @@ def method_arms(setup: Setup, method: str, env: gym.Env, seed: int) -> tuple[lis
     return arms, bandit
 
 
+def tie_share(run: dict[str, np.ndarray], setup: Setup, bounded: bool = True) -> np.ndarray:
+    """Per trial, the share of line-5 choices that were ties of the capped index.
+
+    Replays the recorded (arm, return) pairs through a fresh ``CausalUCB``: its state
+    depends on nothing else, so this is exactly what the bandit saw in each round.
+    """
+    shares = []
+    for arms, returns in zip(run["arms"], run["returns"]):
+        bounds = (setup.lower, setup.upper) if bounded else (None, None)
+        b = CausalUCB(len(setup.policies), *bounds, scale=setup.scale, tie=setup.tie)
+        tied = []
+        for k, v in zip(arms, returns):
+            if b.counts.min() > 0:  # after line 2
+                capped = b.capped_index()[list(b.active)]
+                tied.append(capped.max() == capped.min())
+            b.update(int(k), float(v))
+        shares.append(np.mean(tied))
+    return np.array(shares)
+
+
 def run_trial(setup: Setup, trial: int) -> dict[str, dict[str, np.ndarray]]:
     """One trial: every method of ``setup`` on the same contexts and episode seeds."""
     torch.set_num_threads(1)
