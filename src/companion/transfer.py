@@ -60,7 +60,7 @@ class TransferBudget:
 
 BUDGETS = {
     "ci": TransferBudget(trials=4, episodes=60, eval_every=20, eval_per_context=10,
-                         oracle_steps=40_000, sensitivity_trials=40, pool_per_context=40),
+                         oracle_steps=100_000, sensitivity_trials=40, pool_per_context=40),
     "full": TransferBudget(trials=10, episodes=300, eval_every=25, eval_per_context=25,
                            oracle_steps=1_000_000, sensitivity_trials=200, pool_per_context=200),
 }
@@ -685,13 +685,19 @@ LABELS = {"causal_ucb": "Algorithm 1 (causal bounds)", "ucb": "UCB without bound
 
 
 def _reference_lines(ax, result: TransferResult) -> None:
+    """The oracle's value and each basis policy's start value, labelled at the right edge."""
     from .plotting import COLORS
 
     ax.axhline(result.oracle_value, color=COLORS["oracle"], ls="--", lw=1, label="oracle $\\pi^*$")
-    for k, v in enumerate(result.basis_values):
+    for v in result.basis_values:
         ax.axhline(v, color="0.45", ls=":", lw=1)
-        ax.annotate(f"$\\mu_{k}$ at start", (1.0, v), xycoords=("axes fraction", "data"),
+    lo, hi = ax.get_ylim()
+    gap, last = 0.06 * (hi - lo), -np.inf
+    for k in np.argsort(result.basis_values):  # labels pushed apart so that none overlap
+        y = max(result.basis_values[k], last + gap)
+        ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
                     fontsize=8, color="0.35", ha="right", va="bottom")
+        last = y
 
 
 def plot_transfer(result: TransferResult):
@@ -701,19 +707,23 @@ def plot_transfer(result: TransferResult):
     from .plotting import COLORS, mean_band, use_style
 
     use_style()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8), sharey=True)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
     x = np.arange(1, result.episodes + 1)
     for m in METHODS:
         r = result.runs[m]
         mean_band(left, x, smooth(r["returns"], result.window), label=LABELS[m], color=COLORS[m])
         mean_band(right, result.eval_at, r["evals"], label=LABELS[m], color=COLORS[m])
     for ax in (left, right):
+        ax.axhline(result.oracle_value, alpha=0)  # both panels' ranges include every line
+        for v in result.basis_values:
+            ax.axhline(v, alpha=0)
         _reference_lines(ax, result)
         ax.set_xlabel("episode")
     left.set_ylabel("return $V$")
+    right.set_ylabel("mixed value")
     left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
     right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
-    right.legend(loc="lower right", fontsize=8)
+    right.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
 
