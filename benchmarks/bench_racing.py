@@ -19,6 +19,9 @@ import argparse
 import math
 import time
 
+CLOCK = time.process_time
+"""CPU time of this process: on a shared machine, wall-clock rates fall with the load."""
+
 import gymnasium as gym
 import numpy as np
 
@@ -30,13 +33,13 @@ def env_rate(env, actions: np.ndarray, seed: int = 0) -> tuple[float, list]:
     base = env.unwrapped
     poses, u = [], 0
     env.reset(seed=seed, options={"context": u})
-    t = time.perf_counter()
+    t = CLOCK()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             u = 1 - u
             env.reset(options={"context": u})
-    dt = time.perf_counter() - t
+    dt = CLOCK() - t
     # replay once more, recording the poses (outside the timed loop)
     env.reset(seed=seed, options={"context": 0})
     u = 0
@@ -57,7 +60,7 @@ def bare_rate(poses: list) -> tuple[float, float]:
     spaces = env._spaces
     angles = (racing.RAY_ANGLE, 0.0, -racing.RAY_ANGLE)
     rng = racing.RAY_RANGE
-    t = time.perf_counter()
+    t = CLOCK()
     for u, x, y, phi in poses:
         space = spaces[u]
         car.position, car.angle = (x, y), phi
@@ -65,13 +68,13 @@ def bare_rate(poses: list) -> tuple[float, float]:
         for da in angles:
             space.segment_query_first((x, y), (x + rng * math.cos(phi + da),
                                                y + rng * math.sin(phi + da)), 0.0, f)
-    dt = time.perf_counter() - t
+    dt = CLOCK() - t
     space = spaces[1]
     n = min(len(poses), 100_000)
-    t = time.perf_counter()
+    t = CLOCK()
     for _ in range(n):
         space.step(1.0)
-    return len(poses) / dt, n / (time.perf_counter() - t)
+    return len(poses) / dt, n / (CLOCK() - t)
 
 
 def main(argv=None) -> int:
@@ -82,7 +85,8 @@ def main(argv=None) -> int:
     raw, poses = env_rate(racing.ContextRacingEnv(), actions)
     made, _ = env_rate(gym.make("companion/ContextRacing-v0"), actions)
     bare, space_step = bare_rate(poses)
-    print(f"random actions, {args.steps} steps, contexts alternating, resets included")
+    print(f"random actions, {args.steps} steps, contexts alternating, resets included;"
+          " rates per second of this process's CPU time")
     print(f"  ContextRacingEnv (bare class) : {raw:9,.0f} steps/s  ({1e6 / raw:5.1f} us/step)")
     print(f"  gym.make (with wrappers)      : {made:9,.0f} steps/s  ({1e6 / made:5.1f} us/step)")
     print(f"  pymunk work alone             : {bare:9,.0f} steps/s  ({1e6 / bare:5.1f} us/step)"
