@@ -43,11 +43,18 @@ def test_features_have_one_row_per_trajectory():
     assert x[0, names.index("mean[0]")] == pytest.approx(data.observations[0][:, 0].mean())
 
 
-def test_choose_k_eigengap():
-    assert basis.choose_k([0.6, 0.1, 0.08, 0.07]) == 2
-    assert basis.choose_k([0.4, 0.35, 0.05, 0.04]) == 3
-    with pytest.raises(ValueError, match="explained"):
-        basis.choose_k([1.0])
+def test_n_components_and_choose_k():
+    assert basis.n_components([0.6, 0.25, 0.1, 0.05]) == 3          # 0.95 >= 0.9
+    assert basis.n_components([0.6, 0.3, 0.1], kept=0.9) == 2      # exactly 0.9 counts
+    assert basis.n_components([0.5, 0.5], kept=1.0) == 2
+    with pytest.raises(ValueError, match="kept=0"):
+        basis.n_components([1.0], kept=0)
+    assert basis.choose_k({2: 0.6, 3: 0.4, 4: 0.6}) == 2               # a tie goes to the smaller K
+    assert basis.choose_k({2: 0.3, 3: 0.5}) == 3
+    with pytest.raises(ValueError, match="silhouette"):
+        basis.choose_k({})
+    assert basis.eigengap_k([0.6, 0.1, 0.08, 0.07]) == 2
+    assert basis.eigengap_k([0.4, 0.35, 0.05, 0.04]) == 3
 
 
 def test_clusters_ordered_by_size_and_found():

@@ -21,7 +21,7 @@ from companion import basis, experts
 GAMMA = 0.99
 R_FINISH, R_CONTACT, R_STEP, MAX_STEPS = 1.0, -0.08, -0.003, 30   # read by basis.return_range
 STAND_IN = "companion_test/StandIn-v0"
-TINY = experts.ExpertBudget(timesteps=(2048, 2048), eval_episodes=20, min_finish_rate=0.9, n_episodes=40, seed=3)
+TINY = experts.ExpertBudget(timesteps=(2048, 2048), runs=(1, 2), eval_episodes=20, min_finish_rate=0.9, n_episodes=40, seed=3)
 TINY_PPO = dict(n_steps=128, batch_size=64, n_epochs=10, learning_rate=1e-2)
 
 
@@ -101,6 +101,16 @@ def cache(built, tmp_path, monkeypatch):
 
 def _folders(root, stage):
     return sorted(p.name for p in root.iterdir() if p.name.startswith(stage + "-"))
+
+
+def test_expert_is_the_best_reliable_run(cache):
+    bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
+    assert [len(bundle.runs[u]) for u in (0, 1)] == list(TINY.runs)
+    for u in (0, 1):
+        ok = [r for r in bundle.runs[u] if r["finish_rate"] >= TINY.min_finish_rate]
+        assert bundle.report[u] == max(ok, key=lambda r: r["mean_return"])
+        assert bundle.report[u]["seed"] == TINY.seed + bundle.chosen[u]
+        np.testing.assert_array_equal(bundle.curves[u], bundle.run_curves[u][bundle.chosen[u]])
 
 
 def test_dataset_has_no_context_field(cache):

@@ -55,8 +55,10 @@ class BasisBudget:
 
 BUDGETS = {"ci": BasisBudget(bc_epochs=30, track_episodes=50, n_eval_episodes=400),
            "full": BasisBudget(bc_epochs=30, track_episodes=200, n_eval_episodes=2000)}
-MAX_COMPONENTS = 10
-"""The eigengap rule looks at the first this many principal components."""
+VARIANCE_KEPT = 0.9
+"""PCA keeps the leading components that together explain this share of the variance"""
+K_RANGE = tuple(range(2, 7))
+"""the numbers of clusters K that the rule compares"""
 
 
 # ---------------------------------------------------------------- clustering (Sec. 3.1)
@@ -72,13 +74,36 @@ def trajectory_features(data: ExpertDataset) -> tuple[np.ndarray, list[str]]:
     return np.array(rows), names
 
 
-def choose_k(explained: np.ndarray, max_components: int = MAX_COMPONENTS) -> int:
-    """The eigengap rule: K = d + 1, where d leading components come before the largest
-    ratio of consecutive explained variances among the first ``max_components``.
+def n_components(explained: np.ndarray, kept: float = VARIANCE_KEPT) -> int:
+    """The fewest leading principal components whose explained variances sum to ``kept``."""
+    ev = np.asarray(explained, dtype=float)
+    if ev.ndim != 1 or ev.size == 0 or np.any(ev < 0):
+        raise ValueError(f"explained must be a non-empty 1-D array of variances, got {ev}")
+    if not 0.0 < kept <= 1.0:
+        raise ValueError(f"kept={kept} must be in (0, 1]")
+    return int(min(np.searchsorted(np.cumsum(ev) / ev.sum(), kept - 1e-12) + 1, ev.size))
 
-    K well-separated clusters spread their centres over K - 1 directions, which stand out
-    of the within-cluster spread as the leading components.
-    """
+
+def choose_k(silhouette: dict[int, float]) -> int:
+    """K with the largest mean silhouette of K-means (the smaller K on a tie)."""
+    if not silhouette:
+        raise ValueError("choose_k needs the silhouette of at least one K")
+    return min(silhouette, key=lambda k: (-silhouette[k], k))
+
+
+def top_loadings(data: ExpertDataset, component: int, n: int = 6, seed: int = 0) -> list[tuple[str, float]]:
+    """The ``n`` features that weigh most in principal component ``component`` (0-based)."""
+    from sklearn.decomposition import PCA
+    from sklearn.preprocessing import StandardScaler
+
+    x, names = trajectory_features(data)
+    w = PCA(random_state=seed).fit(StandardScaler().fit_transform(x)).components_[component]
+    return [(names[i], float(w[i])) for i in np.argsort(-np.abs(w))[:n]]
+
+
+def eigengap_k(explained: np.ndarray, max_components: int = 10) -> int:
+    """The eigengap heuristic, shown beside our rule: K = d + 1, d the number of leading
+    components before the largest ratio of consecutive explained variances."""
     ev = np.asarray(explained, dtype=float)[:max_components]
     if ev.size < 2 or np.any(ev <= 0):
         raise ValueError(f"need >= 2 positive explained variances, got {ev}")
@@ -92,14 +117,22 @@ class Clustering:
     k: int
     explained: np.ndarray
     """explained-variance ratio of each principal component of the standardised features"""
+    n_components: int
+    """components kept (:data:`VARIANCE_KEPT` of the variance): the space K-means works in"""
     scores: np.ndarray
     """each record's first two principal-component scores (for the scatter plot)"""
     silhouette: dict[int, float]
-    """mean silhouette of K-means with K = 2..6 (a cross-check of the PCA rule)"""
+    """mean silhouette of K-means for each K in :data:`K_RANGE`, in the kept components"""
 
 
 def cluster_trajectories(data: ExpertDataset, seed: int = 0) -> Clustering:
-    """Standardise the features, choose K by :func:`choose_k`, K-means (n_init=10) into K."""
+    """The basis-policy index m_i of every record (Sec. 3.1, Sec. 4).
+
+    Standardise the features; PCA, keeping the components that explain
+    ``VARIANCE_KEPT`` of the variance; K-means (scikit-learn, n_init=10, seeded) in that
+    space for every K in ``K_RANGE``; K = the one with the largest mean silhouette
+    (:func:`choose_k`). Arms are then numbered by cluster size, largest first.
+    """
     from sklearn.cluster import KMeans
     from sklearn.decomposition import PCA
     from sklearn.metrics import silhouette_score
@@ -107,13 +140,15 @@ def cluster_trajectories(data: ExpertDataset, seed: int = 0) -> Clustering:
 
     x = StandardScaler().fit_transform(trajectory_features(data)[0])
     pca = PCA(random_state=seed).fit(x)
-    k = choose_k(pca.explained_variance_ratio_)
-    fits = {j: KMeans(j, n_init=10, random_state=seed).fit(x) for j in sorted({k, *range(2, 7)})}
+    d = n_components(pca.explained_variance_ratio_)
+    z = pca.transform(x)
+    fits = {j: KMeans(j, n_init=10, random_state=seed).fit(z[:, :d]) for j in K_RANGE}
+    silhouette = {j: float(silhouette_score(z[:, :d], f.labels_)) for j, f in fits.items()}
+    k = choose_k(silhouette)
     raw = fits[k].labels_
     order = sorted(range(k), key=lambda c: (-np.sum(raw == c), c))   # largest cluster first
     labels = np.argsort(order)[raw]
-    return Clustering(labels, k, pca.explained_variance_ratio_, pca.transform(x)[:, :2],
-                      {j: float(silhouette_score(x, f.labels_)) for j, f in fits.items() if j <= 6})
+    return Clustering(labels, k, pca.explained_variance_ratio_, d, z[:, :2], silhouette)
 
 
 # ---------------------------------------------------------------- behaviour cloning
@@ -216,7 +251,7 @@ def _names(k: int) -> list[str]:
 
 def _basis_params(eb, bb: BasisBudget, env_id: str) -> dict:
     return {"dataset": experts._dataset_params(eb, env_id), "basis": asdict(bb), "policy": POLICY_KWARGS,
-            "code": experts.code_hash(trajectory_features, choose_k, cluster_trajectories, returns_to_go,
+            "code": experts.code_hash(trajectory_features, n_components, choose_k, cluster_trajectories, returns_to_go,
                                       new_policy, behaviour_clone, experts.track_returns, _build_basis)}
 
 
@@ -225,7 +260,8 @@ def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
         data = experts.load_dataset(budget=eb, env_id=env_id, progress=progress)
         c = cluster_trajectories(data, bb.seed)
         groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
-        report = {"k": c.k, "silhouette": c.silhouette, "accuracy": {}, "track_returns": {}}
+        report = {"k": c.k, "n_components": c.n_components, "silhouette": c.silhouette, "accuracy": {},
+                  "track_returns": {}}
         drivers = {}
         for j, (name, ids) in enumerate(zip(_names(c.k), groups)):
             policy, acc_test, acc_train = behaviour_clone(data, ids, bb.bc_epochs, bb.seed + j, env_id, bb.held_out)
@@ -244,7 +280,7 @@ def _load_basis(env_id: str):
     def load(folder: Path) -> Basis:
         rep = json.loads((folder / "report.json").read_text())
         with np.load(folder / "clustering.npz") as z:
-            c = Clustering(z["labels"], rep["k"], z["explained"], z["scores"],
+            c = Clustering(z["labels"], rep["k"], z["explained"], rep["n_components"], z["scores"],
                            {int(j): s for j, s in rep["silhouette"].items()})
             returns, gamma = z["returns"], float(z["gamma"])
         pols = []
@@ -378,15 +414,22 @@ PAPER_TABLE2 = {"empirical_mean": (0.479, 0.244), "true_value": (-0.10, 0.22), "
 """The paper's Table 2 as printed (quoted, not computed): rows mu_0, mu_1."""
 
 
-def plot_explained_variance(ax, c: Clustering, n: int = MAX_COMPONENTS) -> None:
-    """Explained-variance ratio per principal component, with the eigengap that sets K."""
+def plot_explained_variance(axes, c: Clustering, n: int = 10) -> None:
+    """Left: explained variance per principal component, the components kept. Right: the
+    mean silhouette of K-means against K, and the K chosen."""
     ev = c.explained[:n]
+    ax = axes[0]
     ax.bar(np.arange(1, len(ev) + 1), ev, color="0.6", label="explained variance ratio")
     ax.plot(np.arange(1, len(ev) + 1), np.cumsum(ev), "o-", color="tab:blue", ms=3, label="cumulative")
-    ax.axvline(c.k - 0.5, color="tab:red", ls="--", lw=1, label=f"largest gap: K - 1 = {c.k - 1}")
-    ax.set_xlabel("principal component")
-    ax.set_ylim(0, 1.02)
-    ax.legend(loc="center right")
+    ax.axhline(VARIANCE_KEPT, color="tab:blue", ls=":", lw=1)
+    ax.axvline(c.n_components + 0.5, color="tab:red", ls="--", lw=1, label=f"kept: {c.n_components} components")
+    ax.set(xlabel="principal component", ylim=(0, 1.02))
+    ax.legend(loc="center right", fontsize=8)
+    ks = sorted(c.silhouette)
+    axes[1].plot(ks, [c.silhouette[k] for k in ks], "o-", color="black")
+    axes[1].plot(c.k, c.silhouette[c.k], "o", ms=10, mfc="none", color="tab:red", label=f"chosen K = {c.k}")
+    axes[1].set(xlabel="number of clusters K", ylabel="mean silhouette", xticks=ks)
+    axes[1].legend()
 
 
 def plot_clusters(ax, c: Clustering, hidden: np.ndarray | None = None) -> None:

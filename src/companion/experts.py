@@ -44,6 +44,9 @@ class ExpertBudget:
 
     timesteps: tuple[int, int]
     """PPO environment steps for the expert of context 0 (straight) and 1 (curved)"""
+    runs: tuple[int, int]
+    """PPO runs per expert, seeds ``seed, seed + 1, ...``; the expert is the reliable run
+    with the best mean return on its own track"""
     eval_episodes: int
     """episodes on its own track that decide whether an expert is reliable"""
     min_finish_rate: float
@@ -56,6 +59,8 @@ class ExpertBudget:
     def __post_init__(self):
         if len(self.timesteps) != 2 or min(self.timesteps) < 1:
             raise ValueError(f"timesteps={self.timesteps} must be two positive step counts")
+        if len(self.runs) != 2 or min(self.runs) < 1:
+            raise ValueError(f"runs={self.runs} must be two positive numbers of PPO runs")
         if self.eval_episodes < 1:
             raise ValueError(f"eval_episodes={self.eval_episodes} must be >= 1")
         if not 0.0 <= self.min_finish_rate <= 1.0:
@@ -65,8 +70,10 @@ class ExpertBudget:
 
 
 BUDGETS = {
-    "ci": ExpertBudget(timesteps=(49_152, 196_608), eval_episodes=40, min_finish_rate=0.95, n_episodes=120),
-    "full": ExpertBudget(timesteps=(98_304, 655_360), eval_episodes=200, min_finish_rate=0.95, n_episodes=300),
+    "ci": ExpertBudget(timesteps=(49_152, 196_608), runs=(1, 4), eval_episodes=40, min_finish_rate=0.95,
+                       n_episodes=120),
+    "full": ExpertBudget(timesteps=(98_304, 327_680), runs=(2, 4), eval_episodes=200, min_finish_rate=0.95,
+                         n_episodes=300),
 }
 
 N_ENVS = 8
@@ -75,11 +82,11 @@ PPO_KWARGS: dict = dict(n_steps=256, batch_size=256, n_epochs=10, learning_rate=
                         gae_lambda=0.95, clip_range=0.2, ent_coef=0.0)
 """PPO settings shared by both experts; gamma is the environment's GAMMA.
 
-SB3's defaults except for the batching: 8 copies x 256 steps make the same 2,048-step
-rollout as SB3's 1 x 2,048, but the policy acts on 8 observations at once and each epoch
-takes 8 minibatches of 256 instead of 32 of 64. Measured on the racing environment
-(benchmarks/bench_pipeline.py, chapter 05): about 3x the steps per second, and a curved-
-track expert that keeps getting faster where SB3's defaults stalled on a slow, safe lap."""
+SB3's defaults except for the batching (the "fast" preset of benchmarks/calibrate_racing.py):
+8 copies x 256 steps make the same 2,048-step rollout as SB3's 1 x 2,048, but the policy
+acts on 8 observations at once and an epoch takes 8 minibatches of 256 instead of 32 of
+64, several times the steps per second on this machine. On the curved track the outcome
+depends on the seed (some runs settle into a slow, safe lap), hence ``runs`` per expert."""
 POLICY_KWARGS: dict = dict(net_arch=dict(pi=[64, 64], vf=[64, 64]))
 """The actor-critic architecture of the experts and of every basis policy."""
 
@@ -289,45 +296,63 @@ def _params(budget: ExpertBudget, env_id: str) -> dict:
             "policy": POLICY_KWARGS,
             "env": env_fingerprint(env_id), "p_straight": P_STRAIGHT, "gamma": env_gamma(env_id),
             "sb3": stable_baselines3.__version__, "torch": torch.__version__,
-            "code": code_hash(ForcedContext, _Curve, train_expert, policy_probs, simulate, _build_experts)}
+            "code": code_hash(ForcedContext, _Curve, train_expert, policy_probs, simulate, _build_experts,
+                              _load_experts)}
 
 
 @dataclass(frozen=True)
 class Experts:
-    """The trained experts, their learning curves and the reliability check."""
+    """The chosen expert per context, its learning curve and check, and every PPO run."""
 
     models: dict[int, PPO]
     curves: dict[int, np.ndarray]
+    """per context, the chosen run's (timestep, V, finished) of every training episode"""
     report: dict[int, dict]
-    """per context, on its own track over ``episodes`` evaluation episodes: finish rate, mean
-    return and steps with sampled actions (as in the dataset; "finish_rate" is checked
-    against "threshold") and the same with greedy (argmax) actions, for comparison"""
+    """per context, the chosen run on its own track over ``episodes`` evaluation episodes:
+    finish rate, mean return and steps with sampled actions (as in the dataset;
+    "finish_rate" is checked against "threshold"), the same with greedy (argmax) actions,
+    and its "seed" """
+    runs: dict[int, list[dict]]
+    """per context, the same report for every PPO run (the chosen one included)"""
+    run_curves: dict[int, list[np.ndarray]]
+    chosen: dict[int, int]
+    """per context, the index of the chosen run in ``runs``"""
 
 
 def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool):
     from joblib import Parallel, delayed
 
-    def one(u: int, folder: Path) -> None:
-        model, curve = train_expert(u, budget.timesteps[u], budget.seed + u, env_id, progress=progress)
+    def one(u: int, j: int, folder: Path) -> None:
+        model, curve = train_expert(u, budget.timesteps[u], budget.seed + j, env_id, progress=progress)
         ev, greedy = (simulate(policy_probs(model), env_id, budget.eval_episodes, context=u, sample=sample,
                                seed=budget.seed + 10_000 * (u + 1)) for sample in (True, False))
-        model.save(folder / f"expert_{u}.zip")
-        np.save(folder / f"curve_{u}.npy", curve)
-        (folder / f"report_{u}.json").write_text(json.dumps({
-            "finish_rate": float(ev.finished.mean()), "mean_return": float(ev.returns.mean()),
+        model.save(folder / f"expert_{u}_{j}.zip")
+        np.save(folder / f"curve_{u}_{j}.npy", curve)
+        (folder / f"report_{u}_{j}.json").write_text(json.dumps({
+            "seed": budget.seed + j, "finish_rate": float(ev.finished.mean()), "mean_return": float(ev.returns.mean()),
             "mean_steps": float(ev.lengths.mean()), "episodes": budget.eval_episodes,
             "threshold": budget.min_finish_rate, "greedy_finish_rate": float(greedy.finished.mean()),
             "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean())}))
 
     def build(folder: Path) -> None:
-        Parallel(n_jobs=min(jobs, 2))(delayed(one)(u, folder) for u in (0, 1))
+        Parallel(n_jobs=min(jobs, 2))(delayed(one)(u, j, folder) for u in (0, 1) for j in range(budget.runs[u]))
+        choice = {}
+        for u in (0, 1):   # the reliable run with the best return on its own track (else the most reliable)
+            reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(budget.runs[u])]
+            choice[u] = max(range(len(reps)), key=lambda j: (reps[j]["finish_rate"] >= budget.min_finish_rate,
+                                                             reps[j]["mean_return"], reps[j]["finish_rate"]))
+        (folder / "choice.json").write_text(json.dumps(choice))
     return build
 
 
 def _load_experts(folder: Path) -> Experts:
-    return Experts(models={u: PPO.load(folder / f"expert_{u}.zip", device="cpu") for u in (0, 1)},
-                   curves={u: np.load(folder / f"curve_{u}.npy") for u in (0, 1)},
-                   report={u: json.loads((folder / f"report_{u}.json").read_text()) for u in (0, 1)})
+    choice = {int(u): j for u, j in json.loads((folder / "choice.json").read_text()).items()}
+    n = {u: len(list(folder.glob(f"report_{u}_*.json"))) for u in (0, 1)}
+    runs = {u: [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(n[u])] for u in (0, 1)}
+    curves = {u: [np.load(folder / f"curve_{u}_{j}.npy") for j in range(n[u])] for u in (0, 1)}
+    return Experts(models={u: PPO.load(folder / f"expert_{u}_{choice[u]}.zip", device="cpu") for u in (0, 1)},
+                   curves={u: curves[u][choice[u]] for u in (0, 1)},
+                   report={u: runs[u][choice[u]] for u in (0, 1)}, runs=runs, run_curves=curves, chosen=choice)
 
 
 def expert_bundle(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
@@ -341,8 +366,20 @@ def expert_bundle(profile: str | None = None, *, budget: ExpertBudget | None = N
         if rep["finish_rate"] < rep["threshold"]:
             raise ExpertUnreliable(
                 f"expert for context U={u} finished {rep['finish_rate']:.1%} of {rep['episodes']} episodes on "
-                f"its own track, below the threshold {rep['threshold']:.0%} (timesteps={budget.timesteps[u]})")
+                f"its own track, below the threshold {rep['threshold']:.0%}, in the best of {budget.runs[u]} "
+                f"PPO run(s) of {budget.timesteps[u]} steps")
     return bundle
+
+
+def runs_frame(bundle: Experts):
+    """Every PPO run of both experts on its own track, the chosen ones marked (a DataFrame)."""
+    import pandas as pd
+
+    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": j == bundle.chosen[u],
+             "finish rate": r["finish_rate"], "mean V": r["mean_return"], "mean steps": r["mean_steps"],
+             "mean V, greedy": r["greedy_mean_return"], "mean steps, greedy": r["greedy_mean_steps"]}
+            for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
+    return pd.DataFrame(rows).set_index(["expert", "seed"]).round(3)
 
 
 def load_experts(profile: str | None = None, **kw) -> dict[int, PPO]:
@@ -437,17 +474,20 @@ def track_returns(policies: dict, episodes: int, seed: int, env_id: str = ENV_ID
 TRACK_NAMES = {0: "straight", 1: "curved"}
 
 
-def plot_learning_curves(ax, curves: dict[int, np.ndarray], window: int = 25) -> None:
-    """Each expert's training returns V against PPO timesteps (dots), with a running mean."""
-    for u, c in curves.items():
-        t, v = c[:, 0], c[:, 1]
-        w = max(1, min(window, len(v)))
-        (line,) = ax.plot(t[w - 1:], np.convolve(v, np.ones(w) / w, mode="valid"), lw=1.6,
-                          label=f"expert U={u} ({TRACK_NAMES[u]} track)")
-        ax.plot(t, v, ".", ms=1.5, alpha=0.2, color=line.get_color())
+def plot_learning_curves(ax, bundle: Experts, window: int = 25) -> None:
+    """Training returns V against PPO timesteps, as a running mean over ``window`` episodes:
+    every PPO run thin, the run chosen as the expert thick, one colour per track."""
+    for u, runs in bundle.run_curves.items():
+        others = [j for j in range(len(runs)) if j != bundle.chosen[u]]
+        for j, c in enumerate(runs):
+            w, chosen = max(1, min(window, len(c))), j == bundle.chosen[u]
+            label = (f"expert U={u} ({TRACK_NAMES[u]}), seed {bundle.runs[u][j]['seed']}" if chosen
+                     else f"other runs, U={u}" if j == others[0] else None)
+            ax.plot(c[w - 1:, 0], np.convolve(c[:, 1], np.ones(w) / w, mode="valid"), color=f"C{u}",
+                    lw=1.8 if chosen else 0.7, alpha=1.0 if chosen else 0.45, label=label)
     ax.set_xlabel("PPO timesteps on its own track")
     ax.set_ylabel(f"episode return V (mean of {window})")
-    ax.legend()
+    ax.legend(fontsize=8)
 
 
 def driver(policy, seed: int, sample: bool = True):
