@@ -728,6 +728,25 @@ def plot_transfer(result: TransferResult):
     return fig
 
 
+def plot_search(search, curves: dict[str, np.ndarray], eval_every: int, oracle_value: float):
+    """Mean evaluation curve of each fine-tuning scheme of :func:`finetune_search`."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import use_style
+
+    use_style()
+    fig, ax = plt.subplots()
+    for name, c in curves.items():
+        ax.plot(eval_every * np.arange(1, c.shape[1] + 1), c.mean(axis=0), marker="o", ms=3, label=name)
+    ax.axhline(search["start"].iloc[0], color="0.45", ls=":", label="best basis policy at start")
+    ax.axhline(oracle_value, color="black", ls="--", lw=1, label="oracle $\\pi^*$")
+    ax.set_xlabel("episodes of fine-tuning (one arm, no bandit)")
+    ax.set_ylabel("mixed value")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def plot_arm_choice(result: TransferResult):
     """Share of trials whose episode-i arm is the best basis policy (smoothed)."""
     import matplotlib.pyplot as plt
