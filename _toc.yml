@@ -6,6 +6,12 @@ parts:
       - file: notebooks/01_bandit_example
       - file: notebooks/02_causal_bounds
       - file: notebooks/03_causal_ucb
+  - caption: The racing experiment
+    chapters:
+      - file: notebooks/04_racing
+      - file: notebooks/05_experts
+      - file: notebooks/06_basis_policies
+      - file: notebooks/07_transfer
   - caption: About this companion
     chapters:
       - file: notebooks/08_errata

@@ -251,7 +251,8 @@ def test_result_table_claims_and_json():
     assert claims["fewer episodes on the worse arm than ucb"] and claims["beats direct imitation"]
     assert claims["less variance than ucb"] and claims["improves on the best basis policy"]
     assert claims["closes half the gap to the oracle"]   # 0.4 + 0.1 reaches the oracle's 0.5
-    assert res.halfway == 0.45 and claims["fewer episodes than direct_imitation"]  # DI never gets there
+    assert res.halfway == 0.45 and np.isclose(res.found_level, 0.35)
+    assert claims["fewer episodes than direct_imitation"]  # DI never gets there
     ctx = res.by_context()
     assert list(ctx.index) == ["mu_0 at start", "mu_1 at start", "pi_DI at start",
                                "causal_ucb at end", "ucb at end", "direct_imitation at end"]

@@ -26,7 +26,7 @@ import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from . import artifacts, experts, profiles
-from .bounds import causal_bounds
+from .bounds import causal_bounds, invert_lower_bounds
 from .experts import ENV_ID, POLICY_KWARGS, ExpertDataset, policy_probs, simulate
 
 
@@ -53,8 +53,11 @@ class BasisBudget:
             raise ValueError(f"held_out={self.held_out} must be in [0, 1)")
 
 
-BUDGETS = {"ci": BasisBudget(bc_epochs=30, track_episodes=50, n_eval_episodes=400),
+BUDGETS = {"ci": BasisBudget(bc_epochs=100, track_episodes=200, n_eval_episodes=400),
            "full": BasisBudget(bc_epochs=30, track_episodes=200, n_eval_episodes=2000)}
+"""ci clones from 120 expert episodes, full from 300: ci's 100 passes give its smaller
+clusters about as many gradient steps as full's 30 (with 30, ci's curved-track clone
+finished 86% of its track against its expert's 96%)."""
 VARIANCE_KEPT = 0.9
 """PCA keeps the leading components that together explain this share of the variance"""
 K_RANGE = tuple(range(2, 7))
@@ -496,11 +499,22 @@ def clone_report_frame(b: Basis):
     return pd.DataFrame(rows).T.round(3).fillna("")
 
 
-def range_comparison(b: Basis, t: Table2, ranges: dict[str, tuple[float, float]]):
+def candidate_ranges(b: Basis, t: Table2) -> dict[str, tuple[float, float]]:
+    """The three candidate (V_l, V_u): from the reward rules (what Table 2 uses), from the
+    smallest and largest return in tau_D, and the V_l that the paper's printed Table 2
+    implies (with the reward rules' V_u)."""
+    _, vl_paper = invert_lower_bounds(PAPER_TABLE2["empirical_mean"], PAPER_TABLE2["lower"])
+    return {"reward rules (used in Table 2)": (t.v_min, t.v_max),
+            "data": (float(b.returns.min()), float(b.returns.max())),
+            "paper-implied V_l": (float(vl_paper), t.v_max)}
+
+
+def range_comparison(b: Basis, t: Table2, ranges: dict[str, tuple[float, float]] | None = None):
     """Theorem 1's bounds under several choices of (V_l, V_u), and whether each choice's
-    eq. (2) bounds contain the simulated true values."""
+    eq. (2) bounds contain the simulated true values (default: :func:`candidate_ranges`)."""
     import pandas as pd
 
+    ranges = candidate_ranges(b, t) if ranges is None else ranges
     rows = {}
     for name, (lo, hi) in ranges.items():
         lower, upper2 = causal_bounds(b.labels, b.returns, lo, hi, b.k, expert_optimal=False)

@@ -51,7 +51,7 @@ class TransferBudget:
     eval_per_context: int
     """fixed evaluation episodes in each context"""
     oracle_steps: int
-    """PPO steps of the context-unaware oracle"""
+    """PPO steps of each of the oracle's two candidates (from scratch, from the best mu_k)"""
     sensitivity_trials: int
     """trials per cell of the (tie rule x exploration scale) study with frozen arms"""
     pool_per_context: int
@@ -308,16 +308,16 @@ def racing_setup(profile: str | None = None, **overrides) -> Setup:
 
 
 def oracle_params(profile: str | None = None) -> dict:
-    """What determines the oracle (its cache key)."""
-    from .basis import load_basis
-
+    """What determines the oracle (its cache key): the environment, the budget, the code
+    and the weights of the basis policy the warm candidate starts from."""
     from . import finetune
     from .experts import code_hash, env_fingerprint
 
-    budget, b = select(BUDGETS, profile), load_basis(profile)
+    budget, setup = select(BUDGETS, profile), racing_setup(profile)
     return {"env": env_fingerprint(ENV_ID), "p_straight": P_STRAIGHT, "steps": budget.oracle_steps,
-            "seed": SEED, "policy_kwargs": b.policy_kwargs, "gamma": b.gamma, "n_envs": 8, "n_steps": 256,
-            "eval_per_context": budget.eval_per_context, "code": code_hash(finetune.Evaluator, load_oracle)}
+            "seed": SEED, "policy_kwargs": setup.policy_kwargs, "gamma": setup.gamma, "n_envs": 8, "n_steps": 256,
+            "eval_per_context": budget.eval_per_context, "weights": setup.params()["weights"],
+            "code": code_hash(finetune.Evaluator, load_oracle, _train_oracle_candidate)}
 
 
 def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int = 1,
@@ -349,53 +349,126 @@ def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int = 1,
     return pd.DataFrame(rows).set_index("scheme"), curves
 
 
-def load_oracle(profile: str | None = None, progress: bool = True):
-    """The context-unaware PPO oracle (cached) and its mixed value on the evaluation seeds.
+ORACLE_CANDIDATES = ("from scratch", "from the best basis policy")
+ORACLE_CHECKPOINTS = 10
+"""evaluations of each oracle candidate during its training (its learning curve)"""
 
-    Trained from scratch on the mixed-context environment with the basis policies'
-    architecture and SB3's PPO defaults (8 environments x 256 steps per rollout).
-    :returns: ``(policy, value)``.
-    """
+
+def _train_oracle_candidate(setup: Setup, init: dict | None, steps: int, progress: bool, folder: str,
+                            name: str, eval_per_context: int) -> dict:
+    """One oracle candidate: SB3's PPO defaults on 8 mixed-context environments x 256
+    steps, from random weights (``init`` None) or from a basis policy's state dict."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
 
-    from .basis import load_basis
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    venv = make_vec_env(setup.make_env, n_envs=8, seed=SEED)
+    model = PPO("MlpPolicy", venv, policy_kwargs=dict(setup.policy_kwargs), n_steps=256, batch_size=256,
+                gamma=setup.gamma, seed=SEED, device="cpu", verbose=0)
+    if init is not None:
+        model.policy.load_state_dict(init)
+    evaluate = Evaluator(setup.make_env, setup.p_context, eval_per_context, setup.gamma)
+    curve, chunk = [(0, float(evaluate(model.policy)))], max(steps // ORACLE_CHECKPOINTS, 1)
+    callback = _TqdmCallback(steps, progress, f"oracle PPO steps, {name}")
+    while model.num_timesteps < steps:  # learn in chunks, evaluating after each one
+        model.learn(min(chunk, steps - model.num_timesteps), progress_bar=False, callback=callback,
+                    reset_num_timesteps=False)
+        curve.append((int(model.num_timesteps), float(evaluate(model.policy))))
+    callback.bar.close()
+    model.save(Path(folder) / f"oracle-{'warm' if init is not None else 'scratch'}.zip")
+    return {"candidate": name, "value": curve[-1][1], "seconds": time.perf_counter() - start,
+            "curve": curve}
 
-    budget, b = select(BUDGETS, profile), load_basis(profile)
+
+def load_oracle(profile: str | None = None, progress: bool = True, jobs: int = 2):
+    """The context-unaware oracle pi* (cached) and its mixed value on the evaluation seeds.
+
+    pi* is the best context-unaware policy, so any such policy's value is a lower bound on
+    V(pi*). We train two PPO candidates with ``oracle_steps`` each (SB3's defaults, 8
+    environments x 256 steps per rollout, the basis policies' architecture), one from
+    random weights and one from the basis policy with the higher value at the start, and
+    keep the better on the fixed evaluation seeds. (From scratch, PPO can settle on a
+    straight-track driver that crashes in the curves, worse than the best basis policy.)
+    ``jobs=2`` trains the two in parallel processes. :returns: ``(policy, value)``.
+    """
+    from joblib import Parallel, delayed
+    from stable_baselines3 import PPO
+
+    profile = current(profile)
+    budget, setup = select(BUDGETS, profile), racing_setup(profile)
     params = oracle_params(profile)
 
     def build(folder: Path) -> None:
-        torch.set_num_threads(1)
-        start = time.perf_counter()
-        venv = make_vec_env(racing_env, n_envs=8, seed=SEED)
-        model = PPO("MlpPolicy", venv, policy_kwargs=dict(b.policy_kwargs), n_steps=256, batch_size=256,
-                    gamma=b.gamma, seed=SEED, device="cpu", verbose=0)
-        model.learn(budget.oracle_steps, progress_bar=False, callback=_TqdmCallback(budget.oracle_steps, progress))
-        model.save(folder / "oracle.zip")
-        value = Evaluator(racing_env, (P_STRAIGHT, 1 - P_STRAIGHT), budget.eval_per_context, b.gamma)(model.policy)
-        (folder / "value.json").write_text(json.dumps({"value": value, "seconds": time.perf_counter() - start}))
+        best = int(np.argmax(reference(setup, budget.pool_per_context)["basis_values"]))
+        inits = (None, setup.policies[best])
+        args = [(setup, init, budget.oracle_steps, progress, str(folder), name, budget.eval_per_context)
+                for init, name in zip(inits, ORACLE_CANDIDATES)]
+        if jobs > 1:
+            reports = Parallel(n_jobs=min(jobs, 2))(delayed(_train_oracle_candidate)(*a) for a in args)
+        else:
+            reports = [_train_oracle_candidate(*a) for a in args]
+        chosen = int(np.argmax([r["value"] for r in reports]))
+        (folder / "value.json").write_text(json.dumps({"value": reports[chosen]["value"], "chosen": chosen,
+                                                       "start_arm": best, "candidates": reports}))
 
     def load(folder: Path):
-        policy = PPO.load(folder / "oracle.zip", device="cpu").policy
-        return policy, json.loads((folder / "value.json").read_text())["value"]
+        info = json.loads((folder / "value.json").read_text())
+        name = ("oracle-scratch.zip", "oracle-warm.zip")[info["chosen"]]
+        return PPO.load(folder / name, device="cpu").policy, info["value"]
 
     return artifacts.cached("oracle", params, build, load)
 
 
-def _TqdmCallback(total: int, progress: bool):
+def oracle_candidates(profile: str | None = None):
+    """The oracle's candidates, their values and training seconds (a DataFrame)."""
+    import pandas as pd
+
+    load_oracle(profile)
+    folder = artifacts.artifact_path("oracle", oracle_params(profile))
+    info = json.loads((folder / "value.json").read_text())
+    frame = pd.DataFrame(info["candidates"]).set_index("candidate")
+    frame["chosen"] = [i == info["chosen"] for i in range(len(frame))]
+    return frame
+
+
+def plot_oracle(candidates, online_steps: float | None = None, basis_values=None):
+    """Value of each oracle candidate against its PPO steps; ``online_steps`` marks the
+    environment steps that one method spends in the whole transfer experiment."""
+    import matplotlib.pyplot as plt
+
+    from .plotting import use_style
+
+    use_style()
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    for name, row in candidates.iterrows():
+        steps, value = np.array(row["curve"]).T
+        ax.plot(steps, value, "o-", ms=3, label=f"PPO {name}" + (" (chosen)" if row["chosen"] else ""))
+    for k, v in enumerate(basis_values if basis_values is not None else ()):
+        ax.axhline(v, color="0.45", ls=":", lw=1)
+        ax.annotate(f"$\\mu_{k}$ at start", (1.0, v), xycoords=("axes fraction", "data"), fontsize=8,
+                    color="0.35", ha="right", va="bottom")
+    if online_steps is not None:
+        ax.axvline(online_steps, color="tab:red", ls="--", lw=1, label="steps of one transfer trial")
+    ax.set_xlabel("PPO steps (8 environments x 256 steps per update)")
+    ax.set_ylabel("mixed value")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _TqdmCallback(total: int, progress: bool, desc: str = "oracle PPO steps"):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm.auto import tqdm
 
     class Bar(BaseCallback):
         def _on_training_start(self):
-            self.bar = tqdm(total=total, desc="oracle PPO steps", disable=not progress)
+            if not hasattr(self, "bar"):  # one bar across chunked learn() calls
+                self.bar = tqdm(total=total, desc=desc, disable=not progress)
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)
             return True
-
-        def _on_training_end(self):
-            self.bar.close()
 
     return Bar()
 
@@ -525,6 +598,10 @@ def settle(curve: np.ndarray, at: np.ndarray, tol: float = 0.05) -> float:
     return float(at[far[-1] + 1]) if len(far) else float(at[0])
 
 
+FOUND_TOL = 0.05
+"""an output policy within this of the best basis policy's start value has "found" it"""
+
+
 @dataclass
 class TransferResult:
     """All trials of the three methods, the oracle and the start values (Fig. 2b's data)."""
@@ -564,10 +641,17 @@ class TransferResult:
         best = self.basis_values.max()
         return float(best + 0.5 * (self.oracle_value - best))
 
+    @property
+    def found_level(self) -> float:
+        """The level that counts as having found a good policy: the best basis policy's
+        start value less ``FOUND_TOL`` (the speed in the paper's "fewer episodes")."""
+        return float(self.basis_values.max() - FOUND_TOL)
+
     def per_trial(self, method: str) -> dict[str, np.ndarray]:
         """One number per trial for each statistic of the table."""
         r = self.runs[method]
         return {"final": r["evals"][:, -1],
+                "found": np.array([reach(c, self.eval_at, self.found_level) for c in r["evals"]]),
                 "reach": np.array([reach(c, self.eval_at, self.halfway) for c in r["evals"]]),
                 "regret": (self.oracle_value - r["returns"]).sum(axis=1),
                 "worse": (r["arms"] != self.best_arm).mean(axis=1) if method != "direct_imitation"
@@ -598,7 +682,8 @@ class TransferResult:
             s = self.per_trial(m)
             row = {"method": m}
             for key, name in (("final", "final return"), ("regret", "cumulative regret"),
-                              ("worse", "share on worse arm"), ("reach", "episodes to halfway"),
+                              ("worse", "share on worse arm"), ("found", "episodes to best-basis level"),
+                              ("reach", "episodes to halfway"),
                               ("settle", "episodes to settle")):
                 mean, lo, hi = mean_ci(s[key]) if not np.isnan(s[key]).all() else (np.nan,) * 3
                 row.update({name: mean, f"{name} lo": lo, f"{name} hi": hi})
@@ -619,8 +704,8 @@ class TransferResult:
                          "holds": bool(hi < 0 if want == "<0" else lo > 0)})
 
         for other in ("ucb", "direct_imitation"):
-            paired(f"fewer episodes than {other}", "halfway(Alg. 1) - halfway(other)",
-                   s["causal_ucb"]["reach"] - s[other]["reach"], "<0")
+            paired(f"fewer episodes than {other}", "found(Alg. 1) - found(other)",
+                   s["causal_ucb"]["found"] - s[other]["found"], "<0")
             paired(f"less regret than {other}", "regret(Alg. 1) - regret(other)",
                    s["causal_ucb"]["regret"] - s[other]["regret"], "<0")
             est, lo, hi = self.spread_difference("causal_ucb", other)
@@ -654,6 +739,16 @@ class TransferResult:
                 "best_arm": self.best_arm, "oracle_value": self.oracle_value,
                 "basis_values": self.basis_values.tolist(), "direct_imitation_value": self.di_value,
                 "eval_at": self.eval_at.tolist(), "methods": methods}
+
+
+def claims_summary(claims) -> str:
+    """The claims table of :meth:`TransferResult.claims` as Markdown sentences."""
+    lines = []
+    for claim, r in claims.iterrows():
+        verdict = "**holds**" if r["holds"] else "**does not hold**"
+        lines.append(f"- *{claim}*: {verdict} (`{r['statistic']}` = {r['estimate']:.3g}, "
+                     f"95% interval [{r['lo']:.3g}, {r['hi']:.3g}]).")
+    return "\n".join(lines)
 
 
 def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle_value: float) -> TransferResult:
@@ -803,7 +898,9 @@ def run_oracle(args) -> int:
     """``python -m companion oracle``: train (or load) the oracle and print its value."""
     _, value = load_oracle(args.profile)
     budget = select(BUDGETS, args.profile)
-    print(f"oracle: context-unaware PPO, {budget.oracle_steps} steps, mixed value {value:.3f}")
+    print(oracle_candidates(args.profile).drop(columns="curve").round(3))
+    print(f"oracle: the better context-unaware PPO candidate, {budget.oracle_steps} steps each, "
+          f"mixed value {value:.3f}")
     if args.json:
         Path(args.json).write_text(json.dumps({"profile": current(args.profile), "steps": budget.oracle_steps,
                                                "oracle_value": value}, indent=1))

@@ -37,6 +37,26 @@ def pruned_arms(lower, upper) -> np.ndarray:
     return upper < lower.max()
 
 
+def cap_binds_until(h: float, value: float, scale: float = 1.0, horizon: int = 10**6) -> int:
+    """First episode i at which the best arm's index falls below its cap ``h``.
+
+    With the best arm pulled in (almost) every episode, ``T_k ~ i`` and its index is about
+    ``value + sqrt(2 scale log(i) / i)``. While that exceeds ``h``, the cap decides (every
+    capped index is ``h`` and the tie rule picks); afterwards the capped and the plain
+    indices of the best arm agree, and Algorithm 1 explores like plain UCB. Returns
+    ``horizon`` if the index stays above ``h`` that long, 1 if it starts below it.
+    """
+    if not np.isfinite(h) or not np.isfinite(value):
+        raise ValueError(f"h={h} and value={value} must be finite")
+    if scale <= 0:
+        raise ValueError(f"scale={scale} must be > 0")
+    if value >= h:
+        return 1
+    i = np.arange(2, horizon + 1, dtype=float)
+    below = np.flatnonzero(value + np.sqrt(2 * scale * np.log(i) / i) < h)
+    return int(i[below[0]]) if len(below) else int(horizon)
+
+
 class CausalUCB:
     """Algorithm 1's arm selection (lines 1-8), reusable for any kind of arm.
 
