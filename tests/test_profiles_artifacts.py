@@ -90,3 +90,9 @@ def test_inventory_records_build_time(cache):
     assert [r["stage"] for r in rows] == ["s"]
     assert rows[0]["build_seconds"] >= 0 and rows[0]["params"]["a"] == 1
     assert len(artifacts.inventory()) == 2
+
+
+def test_cache_records_compute_time_measured_elsewhere(cache):
+    calls, build = _build_counter()
+    artifacts.cached("w", {"a": 2}, build, load, build_seconds=12.5)   # a worker's result, written here
+    assert artifacts.inventory("w")[0]["build_seconds"] == 12.5

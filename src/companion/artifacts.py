@@ -82,13 +82,15 @@ def is_valid(folder: Path, params: Mapping[str, Any]) -> bool:
 
 
 def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
-           load: Callable[[Path], T], *, verbose: bool = True) -> T:
+           load: Callable[[Path], T], *, verbose: bool = True, build_seconds: float | None = None) -> T:
     """Load the artifact of ``stage`` for ``params``; build it first if absent or damaged.
 
     :param stage: a short name, e.g. ``"experts"``; part of the folder name.
     :param params: everything that determines the result (JSON-serialisable).
     :param build: writes the payload files into the (empty, temporary) folder it is given.
     :param load: reads the payload back from a valid folder.
+    :param build_seconds: the compute time to record, when ``build`` only writes a result
+        computed elsewhere (another process, a cluster worker); else ``build`` is timed.
     """
     folder = artifact_path(stage, params)
     if folder.exists() and not is_valid(folder, params):
@@ -100,7 +102,7 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
         try:
             start = time.perf_counter()
             build(tmp)
-            seconds = time.perf_counter() - start
+            seconds = time.perf_counter() - start if build_seconds is None else float(build_seconds)
             files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             if not files:
                 raise RuntimeError(f"stage {stage!r} wrote no files")

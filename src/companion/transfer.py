@@ -284,7 +284,9 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int = 1, schedul
     with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
               disable=not progress) as bar:
         for t, result in _execute(setup, todo, jobs, scheduler):
-            artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False)
+            seconds = sum(float(r["seconds"]) for r in result.values())   # compute time in the worker
+            artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False,
+                             build_seconds=seconds)
             bar.update()
     return [artifacts.cached(STAGE, params[t], lambda f, t=t: _save(run_trial(setup, t), f),
                              _load, verbose=False) for t in trials]

@@ -89,7 +89,10 @@ def test_page(driver, page: Path):
     deadline = time.time() + 10
     while driver.execute_script("return document.readyState") != "complete" and time.time() < deadline:
         time.sleep(0.1)
-    has_widgets = "application/vnd.jupyter.widget-state+json" in page.read_text(encoding="utf-8")
+    html = page.read_text(encoding="utf-8")
+    # a page whose embedded widget state has a slider model must show it (progress bars
+    # of long computations embed widget state too, but no slider)
+    has_widgets = "application/vnd.jupyter.widget-state+json" in html and "SliderModel" in html
     if has_widgets:  # the widget manager renders asynchronously after require.js loads
         deadline = time.time() + 15
         while time.time() < deadline and not driver.execute_script(
