@@ -3,7 +3,7 @@ author: "The companion's authors, after Liu, Zhang, Shen and Zavlanos (L4DC 2021
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: [".venv/*", "_build/*", ".test_build/*", "src/*", "tests/*", "benchmarks/*", "artifacts/*", "README.md", ".ci/*", "test-artifacts/*"]
+exclude_patterns: [".*", "**/.*", ".venv/*", "_build/*", ".test_build/*", "src/*", "tests/*", "benchmarks/*", "artifacts/*", "README.md", ".ci/*", "test-artifacts/*"]
 
 execute:
   execute_notebooks: cache

@@ -81,6 +81,7 @@ def built(tmp_path_factory):
     root = tmp_path_factory.mktemp("built")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("COMPANION_CACHE", str(root))
+        mp.setenv("COMPANION_JOBS", "1")   # the stand-in env and the patches live in this process
         mp.setattr(experts, "PPO_KWARGS", TINY_PPO)
         mp.setattr(experts, "N_ENVS", 1)
         basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)

@@ -96,3 +96,17 @@ def test_cache_records_compute_time_measured_elsewhere(cache):
     calls, build = _build_counter()
     artifacts.cached("w", {"a": 2}, build, load, build_seconds=12.5)   # a worker's result, written here
     assert artifacts.inventory("w")[0]["build_seconds"] == 12.5
+
+
+def test_jobs_default_and_bad_values(monkeypatch):
+    from companion import profiles
+
+    monkeypatch.delenv(profiles.JOBS_VAR, raising=False)
+    assert 1 <= profiles.jobs() <= 2 and profiles.jobs(3) == 3
+    monkeypatch.setenv(profiles.JOBS_VAR, "4")
+    assert profiles.jobs() == 4
+    monkeypatch.setenv(profiles.JOBS_VAR, "many")
+    with pytest.raises(ValueError, match="COMPANION_JOBS='many'"):
+        profiles.jobs()
+    with pytest.raises(ValueError, match="jobs=0"):
+        profiles.jobs(0)

@@ -297,3 +297,19 @@ def test_tie_share_replays_the_bandit():
     # at i = 2, 3 both indices (0 + bonus, 0.5 + bonus) exceed the cap: ties
     assert np.allclose(transfer.tie_share(run, setup), [2 / 3])
     assert np.allclose(transfer.tie_share(run, setup, bounded=False), [0.0])
+
+
+def test_closure_is_undefined_when_the_oracle_is_no_better():
+    res = synthetic_result()
+    res.oracle_value = 0.3          # below the best basis policy's 0.4: no room to close
+    assert res.gap < 0 and np.isnan(res.per_trial("causal_ucb")["closure"]).all()
+    assert not res.claims().loc["closes half the gap to the oracle", "holds"]
+
+
+def test_compact_table_keeps_every_statistic():
+    table = synthetic_result().table()
+    c = transfer.compact(table)
+    assert "final return lo" not in c.columns and "spread" in c.columns
+    m, lo, hi = table.loc["ucb", ["final return", "final return lo", "final return hi"]]
+    assert c.loc["ucb", "final return"] == f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
+    assert c.loc["direct_imitation", "share on worse arm"] == ""

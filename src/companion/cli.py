@@ -33,7 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
         s.add_argument("--profile", choices=PROFILES, default=None,
                        help="budget profile (default: $COMPANION_PROFILE or full)")
         s.add_argument("--json", metavar="PATH", default=None, help="also write the result as JSON")
-        s.add_argument("--jobs", type=int, default=1, help="parallel processes (one torch thread each)")
+        s.add_argument("--jobs", type=int, default=None,
+                       help="parallel processes, one torch thread each (default: $COMPANION_JOBS or 2)")
         s.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run trials on this dask.distributed scheduler")
     return p

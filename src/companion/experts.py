@@ -335,7 +335,8 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
             "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean())}))
 
     def build(folder: Path) -> None:
-        Parallel(n_jobs=min(jobs, 2))(delayed(one)(u, j, folder) for u in (0, 1) for j in range(budget.runs[u]))
+        Parallel(n_jobs=profiles.jobs(jobs))(delayed(one)(u, j, folder)
+                                             for u in (0, 1) for j in range(budget.runs[u]))
         choice = {}
         for u in (0, 1):   # the reliable run with the best return on its own track (else the most reliable)
             reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(budget.runs[u])]
@@ -356,7 +357,7 @@ def _load_experts(folder: Path) -> Experts:
 
 
 def expert_bundle(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                  jobs: int = 1, progress: bool = False) -> Experts:
+                  jobs: int | None = None, progress: bool = False) -> Experts:
     """The cached :class:`Experts`; raises :class:`ExpertUnreliable` naming a failed expert."""
     budget = budget or profiles.select(BUDGETS, profile)
     _ensure_registered(env_id)
@@ -436,7 +437,7 @@ def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
     return build
 
 
-def _dataset_folder(profile, budget, env_id, jobs=1, progress=False) -> Path:
+def _dataset_folder(profile, budget, env_id, jobs=None, progress=False) -> Path:
     budget = budget or profiles.select(BUDGETS, profile)
     _ensure_registered(env_id)
     return artifacts.cached("dataset", _dataset_params(budget, env_id),
@@ -444,7 +445,7 @@ def _dataset_folder(profile, budget, env_id, jobs=1, progress=False) -> Path:
 
 
 def load_dataset(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                 jobs: int = 1, progress: bool = False) -> ExpertDataset:
+                 jobs: int | None = None, progress: bool = False) -> ExpertDataset:
     """The expert dataset tau_D (cached; trains the experts first if needed). No context in it."""
     with np.load(_dataset_folder(profile, budget, env_id, jobs, progress) / "dataset.npz") as z:
         cut = z["offsets"][1:-1]

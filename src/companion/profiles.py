@@ -50,3 +50,22 @@ def select(budgets: Mapping[str, T], name: str | None = None) -> T:
     if missing:
         raise ValueError(f"budgets lack an entry for profile(s) {missing}")
     return budgets[name]
+
+
+JOBS_VAR = "COMPANION_JOBS"
+
+
+def jobs(n: int | None = None) -> int:
+    """Worker processes for independent work (expert runs, trials, oracle candidates):
+    ``n`` if given, else ``$COMPANION_JOBS``, else 2 (this machine's cores) or fewer if
+    the machine has fewer. Each process uses one torch thread, so results do not
+    depend on it."""
+    if n is None:
+        raw = os.environ.get(JOBS_VAR, "").strip()
+        try:
+            n = int(raw) if raw else min(2, os.cpu_count() or 1)
+        except ValueError:
+            raise ValueError(f"{JOBS_VAR}={raw!r} is not an integer") from None
+    if n < 1:
+        raise ValueError(f"jobs={n} must be >= 1")
+    return int(n)

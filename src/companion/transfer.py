@@ -27,6 +27,7 @@ import torch
 from . import artifacts
 from .finetune import Evaluator, Finetune, OnlineLearner, make_model
 from .profiles import current, select
+from .profiles import jobs as profiles_jobs
 from .ucb import CausalUCB
 
 ENV_ID = "companion/ContextRacing-v0"
@@ -271,11 +272,11 @@ def _execute(setup: Setup, trials: Sequence[int], jobs: int,
             yield _tagged(setup, t)
 
 
-def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int = 1, scheduler: str | None = None,
+def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = None, scheduler: str | None = None,
                progress: bool = True) -> list[dict]:
-    """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival."""
-    if jobs < 1:
-        raise ValueError(f"jobs={jobs} must be >= 1")
+    """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival.
+    ``jobs`` processes (default :func:`companion.profiles.jobs`), or a dask ``scheduler``."""
+    jobs = profiles_jobs(jobs)
     from tqdm.auto import tqdm
 
     trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
@@ -322,7 +323,7 @@ def oracle_params(profile: str | None = None) -> dict:
             "code": code_hash(finetune.Evaluator, load_oracle, _train_oracle_candidate)}
 
 
-def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int = 1,
+def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int | None = None,
                     schemes: dict[str, Finetune] | None = None, progress: bool = True):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
 
@@ -383,7 +384,7 @@ def _train_oracle_candidate(setup: Setup, init: dict | None, steps: int, progres
             "curve": curve}
 
 
-def load_oracle(profile: str | None = None, progress: bool = True, jobs: int = 2):
+def load_oracle(profile: str | None = None, progress: bool = True, jobs: int | None = None):
     """The context-unaware oracle pi* (cached) and its mixed value on the evaluation seeds.
 
     pi* is the best context-unaware policy, so any such policy's value is a lower bound on
@@ -392,7 +393,7 @@ def load_oracle(profile: str | None = None, progress: bool = True, jobs: int = 2
     random weights and one from the basis policy with the higher value at the start, and
     keep the better on the fixed evaluation seeds. (From scratch, PPO can settle on a
     straight-track driver that crashes in the curves, worse than the best basis policy.)
-    ``jobs=2`` trains the two in parallel processes. :returns: ``(policy, value)``.
+    With two or more ``jobs`` the two train in parallel processes. :returns: ``(policy, value)``.
     """
     from joblib import Parallel, delayed
     from stable_baselines3 import PPO
@@ -406,8 +407,8 @@ def load_oracle(profile: str | None = None, progress: bool = True, jobs: int = 2
         inits = (None, setup.policies[best])
         args = [(setup, init, budget.oracle_steps, progress, str(folder), name, budget.eval_per_context)
                 for init, name in zip(inits, ORACLE_CANDIDATES)]
-        if jobs > 1:
-            reports = Parallel(n_jobs=min(jobs, 2))(delayed(_train_oracle_candidate)(*a) for a in args)
+        if profiles_jobs(jobs) > 1:
+            reports = Parallel(n_jobs=2)(delayed(_train_oracle_candidate)(*a) for a in args)
         else:
             reports = [_train_oracle_candidate(*a) for a in args]
         chosen = int(np.argmax([r["value"] for r in reports]))
@@ -419,7 +420,7 @@ def load_oracle(profile: str | None = None, progress: bool = True, jobs: int = 2
         name = ("oracle-scratch.zip", "oracle-warm.zip")[info["chosen"]]
         return PPO.load(folder / name, device="cpu").policy, info["value"]
 
-    return artifacts.cached("oracle", params, build, load)
+    return artifacts.cached("oracle", params, build, load, verbose=False)
 
 
 def oracle_candidates(profile: str | None = None):
@@ -644,6 +645,12 @@ class TransferResult:
         return float(best + 0.5 * (self.oracle_value - best))
 
     @property
+    def gap(self) -> float:
+        """The oracle's value less the best basis policy's start value: the room that
+        online improvement has (not positive when the oracle is under-trained, as in ci)."""
+        return float(self.oracle_value - self.basis_values.max())
+
+    @property
     def found_level(self) -> float:
         """The level that counts as having found a good policy: the best basis policy's
         start value less ``FOUND_TOL`` (the speed in the paper's "fewer episodes")."""
@@ -659,8 +666,8 @@ class TransferResult:
                 "worse": (r["arms"] != self.best_arm).mean(axis=1) if method != "direct_imitation"
                 else np.full(self.trials, np.nan),
                 "settle": np.array([settle(c, self.eval_at) for c in r["evals"]]),
-                "closure": (r["evals"][:, -1] - self.basis_values.max())
-                / (self.oracle_value - self.basis_values.max())}
+                "closure": (r["evals"][:, -1] - self.basis_values.max()) / self.gap
+                if self.gap > 0 else np.full(self.trials, np.nan)}
 
     def spread(self, method: str, trials: np.ndarray | None = None) -> float:
         """Mean over episodes of the across-trial SD of the smoothed return curve."""
@@ -721,7 +728,7 @@ class TransferResult:
                s["causal_ucb"]["final"] - self.basis_values.max(), ">0")
         m, lo, hi = mean_ci(s["causal_ucb"]["closure"])
         rows.append({"claim": "closes half the gap to the oracle", "statistic": "closure fraction",
-                     "estimate": m, "lo": lo, "hi": hi, "holds": bool(m >= 0.5)})
+                     "estimate": m, "lo": lo, "hi": hi, "holds": bool(lo >= 0.5)})  # False if NaN
         return pd.DataFrame(rows).set_index("claim")
 
     def by_context(self):
@@ -743,6 +750,22 @@ class TransferResult:
                 "eval_at": self.eval_at.tolist(), "methods": methods}
 
 
+def compact(table, digits: int = 3):
+    """``result.table()`` with each statistic as one "mean [lo, hi]" column (for reading)."""
+    import pandas as pd
+
+    out = {}
+    for col in table.columns:
+        if col.endswith((" lo", " hi")):
+            continue
+        if f"{col} lo" in table.columns:
+            out[col] = [f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if np.isfinite(m) else ""
+                        for m, lo, hi in zip(table[col], table[f"{col} lo"], table[f"{col} hi"])]
+        else:
+            out[col] = [f"{v:.{digits}f}" for v in table[col]]
+    return pd.DataFrame(out, index=table.index)
+
+
 def claims_summary(claims) -> str:
     """The claims table of :meth:`TransferResult.claims` as Markdown sentences."""
     lines = []
@@ -762,7 +785,7 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
                           ref.get("by_context"))
 
 
-def run_experiment(profile: str | None = None, jobs: int = 1, scheduler: str | None = None,
+def run_experiment(profile: str | None = None, jobs: int | None = None, scheduler: str | None = None,
                    progress: bool = True, sensitivity_study: bool = True) -> TransferResult:
     """The whole racing experiment at the profile's budgets (everything cached)."""
     profile = current(profile)
