@@ -110,3 +110,19 @@ def test_jobs_default_and_bad_values(monkeypatch):
         profiles.jobs()
     with pytest.raises(ValueError, match="jobs=0"):
         profiles.jobs(0)
+
+
+def test_build_time_excludes_upstream_builds(cache):
+    import time
+
+    def upstream(folder):
+        time.sleep(0.3)
+        (folder / "x.json").write_text("1")
+
+    def downstream(folder):
+        artifacts.cached("up", {"a": 3}, upstream, load)   # built here, on demand
+        (folder / "x.json").write_text("2")
+
+    artifacts.cached("down", {"a": 3}, downstream, load)
+    up, down = artifacts.inventory("up")[0], artifacts.inventory("down")[0]
+    assert up["build_seconds"] >= 0.3 and down["build_seconds"] < 0.2

@@ -81,6 +81,10 @@ def is_valid(folder: Path, params: Mapping[str, Any]) -> bool:
     return True
 
 
+_NESTED: list[float] = []
+"""per build in progress in this process, the seconds its nested (upstream) builds took"""
+
+
 def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
            load: Callable[[Path], T], *, verbose: bool = True, build_seconds: float | None = None) -> T:
     """Load the artifact of ``stage`` for ``params``; build it first if absent or damaged.
@@ -101,13 +105,22 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
         tmp = Path(tempfile.mkdtemp(prefix=f".{stage}-", dir=cache_root()))
         try:
             start = time.perf_counter()
-            build(tmp)
-            seconds = time.perf_counter() - start if build_seconds is None else float(build_seconds)
+            _NESTED.append(0.0)   # seconds spent in the upstream stages this build triggers
+            try:
+                build(tmp)
+            finally:
+                upstream = _NESTED.pop()
+            total = time.perf_counter() - start
+            if _NESTED:
+                _NESTED[-1] += total
+            # this stage's own time: upstream builds are recorded in their own manifests
+            seconds = total - upstream if build_seconds is None else float(build_seconds)
             files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             if not files:
                 raise RuntimeError(f"stage {stage!r} wrote no files")
             manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files,
-                        "build_seconds": round(seconds, 2), "built": time.strftime("%Y-%m-%d %H:%M:%S"),
+                        "build_seconds": round(seconds, 2), "seconds_with_upstream": round(total, 2),
+                        "built": time.strftime("%Y-%m-%d %H:%M:%S"),
                         "machine": _machine()}
             (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
             if folder.exists():  # built concurrently by another process: keep theirs
@@ -131,7 +144,8 @@ def _machine() -> str:
 def inventory(stage: str | None = None) -> list[dict[str, Any]]:
     """Every valid artifact in the cache (optionally of one stage), oldest first.
 
-    Each entry: ``stage``, ``folder``, ``build_seconds`` (wall-clock of the build),
+    Each entry: ``stage``, ``folder``, ``build_seconds`` (wall-clock of the build, less
+    the upstream stages it built on the way, which have their own entries),
     ``built`` (when), ``machine``, ``megabytes`` and ``params``. The reproduction chapter
     tabulates these, so the costs it reports are the ones measured when the results
     in the book were made.

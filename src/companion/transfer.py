@@ -72,13 +72,18 @@ SCHEMES = {
     "replay-small-step": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
     "ppo-replay": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256),
     "ppo-replay+anchor": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256, anchor=0.1),
+    "sb3-rollouts": Finetune(lr=3e-4, update_every=32, replay=32, epochs=10, minibatch=256, target_kl=None),
 }
 """The fine-tuning schemes of the search (:func:`finetune_search`): SB3's PPO defaults on
 one episode at a time (the probe's failure) and the same with a tiny step; small steps
 on a short replay with a warmed critic; larger steps on a replay of the last 32 episodes
-of the arm every 8 of its episodes, without and with a pull toward pi_BC."""
-SCHEME = SCHEMES["ppo-replay"]
-"""The online-improvement scheme of line 6 in the headline runs (chosen by the search)."""
+of the arm every 8 of its episodes, without and with a pull toward pi_BC; and SB3's own
+PPO settings on SB3-sized batches: one on-policy update on the arm's last 32 episodes
+(about 2,000 steps, SB3's n_steps) every 32 of them, 10 epochs at lr 3e-4."""
+SCHEME = SCHEMES["sb3-rollouts"]
+"""The online-improvement scheme of line 6 in the headline runs: the one with the highest
+mean final value in :func:`finetune_search` at the full profile (seeds 100-102, which no
+headline trial uses); chapter 07 asserts that the search still ranks it first."""
 
 
 def racing_env() -> gym.Env:
