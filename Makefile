@@ -20,9 +20,17 @@ $(STAMP): environment.lock pyproject.toml
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# jupyter-cache re-executes a chapter only when its own cells change; a chapter's output
+# also depends on the package, so a changed src/companion or lock re-executes every chapter
+# (the expensive stages stay cached in artifacts/ under their own keys).
 book: $(STAMP)
 	@start=$$(date +%s); \
+	digest=$$(cat src/companion/*.py environment.lock | sha256sum | cut -c1-16); \
+	if [ -f _build/.src-digest ] && [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
+	  echo "make book: src/companion or environment.lock changed since the last build: every chapter is re-executed"; \
+	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
+	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
 
 # Debian's chromium + chromedriver for the browser test (needs root or sudo when missing)
