@@ -452,10 +452,8 @@ def plot_oracle(candidates, online_steps: float | None = None, basis_values=None
     for name, row in candidates.iterrows():
         steps, value = np.array(row["curve"]).T
         ax.plot(steps, value, "o-", ms=3, label=f"PPO {name}" + (" (chosen)" if row["chosen"] else ""))
-    for k, v in enumerate(basis_values if basis_values is not None else ()):
-        ax.axhline(v, color="0.45", ls=":", lw=1)
-        ax.annotate(f"$\\mu_{k}$ at start", (1.0, v), xycoords=("axes fraction", "data"), fontsize=8,
-                    color="0.35", ha="right", va="bottom")
+    if basis_values is not None:
+        _basis_lines(ax, basis_values)
     if online_steps is not None:
         ax.axvline(online_steps, color="tab:red", ls="--", lw=1, label="steps of one transfer trial")
     ax.set_xlabel("PPO steps (8 environments x 256 steps per update)")
@@ -809,20 +807,26 @@ LABELS = {"causal_ucb": "Algorithm 1 (causal bounds)", "ucb": "UCB without bound
           "direct_imitation": "direct imitation"}
 
 
+def _basis_lines(ax, basis_values) -> None:
+    """Each basis policy's start value as a dotted line, labelled at the right edge."""
+    basis_values = np.asarray(basis_values, dtype=float)
+    for v in basis_values:
+        ax.axhline(v, color="0.45", ls=":", lw=1)
+    lo, hi = ax.get_ylim()
+    gap, last = 0.06 * (hi - lo), -np.inf
+    for k in np.argsort(basis_values):  # labels pushed apart so that none overlap
+        y = max(basis_values[k], last + gap)
+        ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
+                    fontsize=8, color="0.35", ha="right", va="bottom")
+        last = y
+
+
 def _reference_lines(ax, result: TransferResult) -> None:
     """The oracle's value and each basis policy's start value, labelled at the right edge."""
     from .plotting import COLORS
 
     ax.axhline(result.oracle_value, color=COLORS["oracle"], ls="--", lw=1, label="oracle $\\pi^*$")
-    for v in result.basis_values:
-        ax.axhline(v, color="0.45", ls=":", lw=1)
-    lo, hi = ax.get_ylim()
-    gap, last = 0.06 * (hi - lo), -np.inf
-    for k in np.argsort(result.basis_values):  # labels pushed apart so that none overlap
-        y = max(result.basis_values[k], last + gap)
-        ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
-                    fontsize=8, color="0.35", ha="right", va="bottom")
-        last = y
+    _basis_lines(ax, result.basis_values)
 
 
 def plot_transfer(result: TransferResult):
