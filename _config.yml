@@ -30,6 +30,8 @@ parse:
     - deflist
 
 sphinx:
+  extra_extensions:
+    - sphinx_proof
   local_extensions:
     companion_assets: book/_ext
   config:
