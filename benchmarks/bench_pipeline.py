@@ -25,13 +25,13 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     os.environ["COMPANION_CACHE"] = args.cache or tempfile.mkdtemp(prefix="bench-pipeline-")
 
-    from companion import basis, experts
+    from companion import basis, experts, table2
 
     stages = {
         "experts": lambda: experts.expert_bundle(args.profile, jobs=args.jobs),
         "dataset": lambda: experts.load_dataset(args.profile),
         "basis": lambda: basis.load_basis(args.profile),
-        "table2": lambda: basis.table2(args.profile),
+        "table2": lambda: table2.table2(args.profile),
     }
     seconds, out = {}, {}
     for name, run in stages.items():

@@ -45,7 +45,7 @@ def env_rate(env, actions: np.ndarray, seed: int = 0) -> tuple[float, list]:
     u = 0
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
-        x, y, th, _ = base._pose
+        x, y, th, _ = base.pose
         poses.append((base.context, x, y, math.pi / 2 + th))
         if term or trunc:
             u = 1 - u

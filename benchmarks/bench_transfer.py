@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     os.environ["COMPANION_PROFILE"] = args.profile
 
-    from companion import artifacts, transfer
+    from companion import artifacts, oracle, replay, transfer
     from companion.profiles import select
 
     budget = select(transfer.BUDGETS, args.profile)
@@ -38,9 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     setup = transfer.racing_setup(args.profile)
     t_upstream = time.perf_counter() - t0
     t0 = time.perf_counter()
-    _, oracle_value = transfer.load_oracle(args.profile)
+    _, oracle_value = oracle.load_oracle(args.profile)
     t_oracle = time.perf_counter() - t0
-    folder = artifacts.artifact_path("oracle", transfer.oracle_params(args.profile))
+    folder = artifacts.artifact_path("oracle", oracle.oracle_params(args.profile))
     candidates = json.loads((folder / "value.json").read_text()).get("candidates", [])
     oracle_build = max((c["seconds"] for c in candidates), default=float("nan"))  # trained in parallel
 
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         trials = transfer.run_trials(setup, budget.trials, jobs=args.jobs)
         t_trials = time.perf_counter() - t0
         t0 = time.perf_counter()
-        transfer.sensitivity(setup, ref["pools"], budget.sensitivity_trials, int(np.argmax(ref["basis_values"])))
+        replay.sensitivity(setup, ref["pools"], budget.sensitivity_trials, int(np.argmax(ref["basis_values"])))
         t_sens = time.perf_counter() - t0
 
     per_method = {m: np.mean([t[m]["seconds"] for t in trials]) for m in transfer.METHODS}

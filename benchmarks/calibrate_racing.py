@@ -20,7 +20,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from companion import racing
+from companion import drivers, racing
+from companion.rollout import evaluate
 
 PRESETS = {
     "fast": (8, dict(n_steps=256, batch_size=256, n_epochs=10, learning_rate=3e-4,
@@ -37,7 +38,7 @@ def train(context: int, steps: int, seed: int, preset: str = "fast") -> PPO:
     """A PPO expert trained only on track ``context`` (P(U = 0) set to 1 or 0)."""
     torch.set_num_threads(1)
     n_envs, kwargs = PRESETS[preset]
-    env = make_vec_env("companion/ContextRacing-v0", n_envs=n_envs, seed=seed,
+    env = make_vec_env(racing.ENV_ID, n_envs=n_envs, seed=seed,
                        vec_env_cls=DummyVecEnv,
                        env_kwargs={"p_straight": 1.0 if context == 0 else 0.0})
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
@@ -49,7 +50,7 @@ def as_policy(model: PPO, deterministic: bool):
 
 
 def row(name: str, policy, episodes: int, seed: int) -> dict:
-    s = {u: racing.evaluate(policy, u, episodes, seed=seed) for u in (0, 1)}
+    s = {u: evaluate(policy, u, episodes, seed=seed) for u in (0, 1)}
     mixed = racing.P_STRAIGHT * s[0]["return"] + (1 - racing.P_STRAIGHT) * s[1]["return"]
     print(f"{name:28s}" + "".join(
         f" | U={u}: V={s[u]['return']:+.3f} fin={s[u]['finish_rate']:.2f} "
@@ -68,8 +69,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     n_envs, kwargs = PRESETS[args.preset]
     print(f"PPO preset {args.preset}: n_envs={n_envs} {kwargs}")
-    row("scripted straight_driver", racing.straight_driver, args.episodes, 10_000)
-    row("scripted curve_driver", racing.curve_driver, args.episodes, 10_000)
+    row("scripted straight_driver", drivers.straight_driver, args.episodes, 10_000)
+    row("scripted curve_driver", drivers.curve_driver, args.episodes, 10_000)
     for seed in args.seeds:
         t = time.perf_counter()
         mu0 = train(0, args.straight_steps, seed, args.preset)

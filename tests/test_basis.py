@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import torch
 
-from companion import basis, experts
+from companion import basis, experts, table2
 from companion.experts import ExpertDataset
-from test_experts import GAMMA, STAND_IN, TINY, TINY_BASIS, TINY_PPO, _folders, built, cache  # noqa: F401
+from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, _folders
 
 
 def _synthetic(n0: int, n1: int, seed: int = 0) -> ExpertDataset:
@@ -112,7 +112,8 @@ def _functions_calling(tree: ast.AST, name: str) -> set[str]:
 
 
 def test_learner_code_never_reads_the_hidden_context():
-    tree = ast.parse(inspect.getsource(basis))
+    assert _functions_using(ast.parse(inspect.getsource(basis)), "load_hidden_contexts") == set()
+    tree = ast.parse(inspect.getsource(table2))
     assert _functions_using(tree, "load_hidden_contexts") == {"context_agreement"}
     assert _functions_calling(tree, "context_agreement") == {"_build_table", "build"}
     # the pieces that make the basis policies take no context and read no hidden file
@@ -122,7 +123,7 @@ def test_learner_code_never_reads_the_hidden_context():
 
 
 def test_table_json_schema(cache):
-    t = basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    t = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     js = t.to_json()
     assert {"profile", "gamma", "v_min", "v_max", "n_expert_episodes", "n_eval_episodes", "arms"} <= set(js)
     assert len(js["arms"]) == basis.load_basis(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).k
@@ -137,13 +138,13 @@ def test_table_json_schema(cache):
 
 
 def test_same_seed_same_table_on_a_rebuild(cache):
-    first = basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
+    first = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
     for stage in ("dataset", "basis", "table2"):                  # rebuild all but the experts
         for f in _folders(cache, stage):
             shutil.rmtree(cache / f)
-    second = basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
+    second = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
     assert first == second
-    other = basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS.__class__(
+    other = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS.__class__(
         **{**TINY_BASIS.__dict__, "seed": 2}), env_id=STAND_IN).to_json()
     assert other != first
 

@@ -11,98 +11,14 @@ import dataclasses
 import shutil
 import sys
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
 
-from companion import basis, experts
-
-GAMMA = 0.99
-R_FINISH, R_CONTACT, R_STEP, MAX_STEPS = 1.0, -0.08, -0.003, 30   # read by basis.return_range
-STAND_IN = "companion_test/StandIn-v0"
-TINY = experts.ExpertBudget(timesteps=(2048, 2048), runs=(1, 2), eval_episodes=20, min_finish_rate=0.9, n_episodes=40, seed=3)
-TINY_PPO = dict(n_steps=128, batch_size=64, n_epochs=10, learning_rate=1e-2)
-
-
-class StandIn(gym.Env):
-    """Six cells to the finish. On track 0 action 1 moves on, on track 1 action 3. Any
-    other action is a contact (-0.08, no progress); 6 contacts end the episode.
-    Observation: progress, step parity, a noisy track cue, noise."""
-
-    def __init__(self, p_straight: float = 0.7, render_mode=None):
-        self.p_straight = p_straight
-        self.observation_space = gym.spaces.Box(-2.0, 2.0, (4,), np.float32)
-        self.action_space = gym.spaces.Discrete(5)
-
-    def _obs(self):
-        cue = 0.5 if self.context else -0.5
-        noise = self.np_random.normal(0, 0.05, 2)
-        return np.array([self.x / 6, self.t % 2, cue + noise[0], noise[1]], np.float32)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        options = options or {}
-        self.context = int(options["context"]) if "context" in options else int(self.np_random.random() >= self.p_straight)
-        self.x, self.t, self.contacts = 0, 0, 0
-        return self._obs(), {"context": self.context}
-
-    def step(self, action):
-        good = action == (1 if self.context == 0 else 3)
-        self.t += 1
-        if good:
-            self.x += 1
-        else:
-            self.contacts += 1
-        finished = self.x >= 6
-        reward = R_FINISH if finished else (R_STEP if good else R_CONTACT)
-        term = finished or self.contacts >= 6
-        return self._obs(), reward, term, self.t >= MAX_STEPS, {"context": self.context, "finished": finished}
-
-
-if STAND_IN not in gym.registry:
-    gym.register(STAND_IN, entry_point=StandIn)
-
-
-TINY_BASIS = basis.BasisBudget(bc_epochs=10, track_episodes=5, n_eval_episodes=60, seed=1)
-
-
-_BUILT: list = []
-
-
-@pytest.fixture(scope="session")
-def built(tmp_path_factory):
-    """One cache with the whole stand-in pipeline built (experts -> dataset -> basis -> table).
-
-    test_basis.py imports this fixture, which makes a second fixture definition: the
-    memo lets both share one build."""
-    if _BUILT:
-        return _BUILT[0]
-    root = tmp_path_factory.mktemp("built")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("COMPANION_CACHE", str(root))
-        mp.setenv("COMPANION_JOBS", "1")   # the stand-in env and the patches live in this process
-        mp.setattr(experts, "PPO_KWARGS", TINY_PPO)
-        mp.setattr(experts, "N_ENVS", 1)
-        basis.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
-    _BUILT.append(root)
-    return root
-
-
-@pytest.fixture
-def cache(built, tmp_path, monkeypatch):
-    """A private copy of the built cache, in force for one test."""
-    root = tmp_path / "cache"
-    shutil.copytree(built, root)
-    monkeypatch.setenv("COMPANION_CACHE", str(root))
-    monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
-    monkeypatch.setattr(experts, "N_ENVS", 1)
-    return root
-
-
-def _folders(root, stage):
-    return sorted(p.name for p in root.iterdir() if p.name.startswith(stage + "-"))
-
+from companion import artifacts, experts
+from companion.rollout import simulate
+from companion import racing
+from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, TINY_PPO, StandIn, _folders
 
 def test_expert_is_the_best_reliable_run(cache):
     bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
@@ -145,7 +61,7 @@ def test_changed_parameter_rebuilds_only_what_depends_on_it(cache):
     assert len(more) == 50
     assert len(_folders(cache, "dataset")) == 2
     assert len(_folders(cache, "experts")) == 1      # the experts do not depend on n_episodes
-    key = experts.artifacts.artifact_key
+    key = artifacts.artifact_key
     assert key(experts._params(TINY, STAND_IN)) != key(experts._params(dataclasses.replace(TINY, seed=4), STAND_IN))
     assert key(experts._params(TINY, STAND_IN)) != key(
         experts._params(dataclasses.replace(TINY, timesteps=(2048, 4096)), STAND_IN))
@@ -162,10 +78,16 @@ def test_damaged_file_is_rebuilt_not_used(cache):
     assert (cache / folder / "dataset.npz").read_bytes().find(b"\x00garbage\x00") < 0
 
 
+def test_racing_has_a_version_in_its_id_and_key():
+    fp = artifacts.env_fingerprint(racing.ENV_ID)
+    assert fp["version"] == racing.ENV_VERSION and racing.ENV_ID.endswith(f"-v{racing.ENV_VERSION}")
+    assert "companion.racing" in fp["code"]
+
+
 def test_environment_change_changes_the_key(monkeypatch):
-    before = experts.env_fingerprint(STAND_IN)
+    before = artifacts.env_fingerprint(STAND_IN)
     monkeypatch.setattr(sys.modules[StandIn.__module__], "ENV_VERSION", "v1", raising=False)
-    assert experts.env_fingerprint(STAND_IN) != before
+    assert artifacts.env_fingerprint(STAND_IN) != before
 
 
 def test_unreliable_expert_raises(tmp_path, monkeypatch):
@@ -182,28 +104,28 @@ def _uniform(obs):
 
 
 def test_simulate_does_not_depend_on_batching():
-    a = experts.simulate(_uniform, STAND_IN, 30, seed=2, n_envs=1, keep=True)
-    b = experts.simulate(_uniform, STAND_IN, 30, seed=2, n_envs=7, keep=True)
+    a = simulate(_uniform, STAND_IN, 30, seed=2, n_envs=1, keep=True)
+    b = simulate(_uniform, STAND_IN, 30, seed=2, n_envs=7, keep=True)
     np.testing.assert_array_equal(a.returns, b.returns)
     assert all(np.array_equal(x, y) for x, y in zip(a.actions, b.actions))
-    c = experts.simulate(_uniform, STAND_IN, 30, seed=3)
+    c = simulate(_uniform, STAND_IN, 30, seed=3)
     assert not np.array_equal(a.returns, c.returns)
 
 
 def test_simulate_forces_or_draws_the_context():
-    forced = experts.simulate(_uniform, STAND_IN, 50, seed=0, context=1)
+    forced = simulate(_uniform, STAND_IN, 50, seed=0, context=1)
     assert np.all(forced.contexts == 1)
-    drawn = experts.simulate(_uniform, STAND_IN, 2000, seed=0)
+    drawn = simulate(_uniform, STAND_IN, 2000, seed=0)
     # P(U = 0) = 0.7: 2000 draws put the share within 4 standard errors (0.041)
-    assert abs(np.mean(drawn.contexts == 0) - experts.P_STRAIGHT) < 0.041
+    assert abs(np.mean(drawn.contexts == 0) - racing.P_STRAIGHT) < 0.041
 
 
 def test_code_digest_ignores_docstrings_and_comments_only():
     src = 'def f(x):\n    """Double x."""\n    return 2 * x  # twice\n'
     same = 'def f(x):\n    """Twice x, reworded."""\n    return 2 * x\n'
     other = 'def f(x):\n    """Double x."""\n    return 3 * x\n'
-    assert experts._code_digest(src) == experts._code_digest(same)
-    assert experts._code_digest(src) != experts._code_digest(other)
+    assert artifacts.code_digest(src) == artifacts.code_digest(same)
+    assert artifacts.code_digest(src) != artifacts.code_digest(other)
 
 
 def test_bad_budgets_are_named():

@@ -10,18 +10,19 @@ from gymnasium.utils.env_checker import check_env
 
 matplotlib.use("Agg")
 
-from companion import racing  # noqa: E402  (registers the environment)
-from companion.racing import ContextRacingEnv  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
 
-ENV_ID = "companion/ContextRacing-v0"
+from companion import drivers, racing  # noqa: E402  (racing registers the environment)
+from companion.plotting.racing import draw_track, film  # noqa: E402
+from companion.racing import ENV_ID, ContextRacingEnv  # noqa: E402
+from companion.rollout import discounted, evaluate, rollout  # noqa: E402
 
 
 def test_registered_and_passes_gymnasium_checker():
     env = gym.make(ENV_ID)
     assert env.spec.max_episode_steps == racing.MAX_STEPS == 500
     assert isinstance(env.unwrapped, ContextRacingEnv)
-    check_env(env.unwrapped, skip_render_check=False)
-    check_env(gym.make(ENV_ID, render_mode="rgb_array").unwrapped, skip_render_check=False)
+    check_env(env.unwrapped, skip_render_check=True)
 
 
 def test_spaces_follow_the_paper():
@@ -167,11 +168,11 @@ def test_truncation_after_500_steps():
 
 
 def test_discounted_return():
-    assert racing.discounted_return([1.0, 1.0, 1.0], gamma=0.5) == 1.75
-    assert racing.discounted_return([]) == 0.0
+    assert discounted([1.0, 1.0, 1.0], gamma=0.5) == 1.75
+    assert discounted([], racing.GAMMA) == 0.0
     assert racing.GAMMA == 0.99
     with pytest.raises(ValueError, match="gamma=1.5"):
-        racing.discounted_return([1.0], gamma=1.5)
+        discounted([1.0], gamma=1.5)
 
 
 @pytest.mark.parametrize("u", [2, -1, 0.5, "a", True])
@@ -203,18 +204,18 @@ def test_numpy_integer_actions_are_accepted():
 
 def test_rollout_episode_is_consistent():
     env = gym.make(ENV_ID)
-    ep = racing.rollout(env, racing.random_driver(0), seed=3, context=1)
+    ep = rollout(env, drivers.random_driver(0), seed=3, context=1)
     assert ep.context == 1 and ep.steps == len(ep.rewards) == len(ep.contacts)
     assert ep.observations.shape == (ep.steps + 1, 10) and ep.positions.shape == (ep.steps + 1, 2)
-    assert ep.ret == racing.discounted_return(ep.rewards)
-    again = racing.rollout(env, racing.random_driver(0), seed=3, context=1)
+    assert ep.ret == discounted(ep.rewards, racing.GAMMA)
+    again = rollout(env, drivers.random_driver(0), seed=3, context=1)
     assert np.array_equal(ep.actions, again.actions) and ep.ret == again.ret
 
 
 def test_scripted_drivers_reproduce_the_paper_ranking():
     """Sec. 4, Table 2: the straight expert wins on its own data, the curve expert overall."""
-    stats = {(name, u): racing.evaluate(d, u, 10, seed=0)
-             for name, d in (("straight", racing.straight_driver), ("curve", racing.curve_driver))
+    stats = {(name, u): evaluate(d, u, 10, seed=0)
+             for name, d in (("straight", drivers.straight_driver), ("curve", drivers.curve_driver))
              for u in (0, 1)}
     assert stats["straight", 0]["finish_rate"] == 1.0 and stats["straight", 1]["finish_rate"] == 0.0
     assert stats["curve", 0]["finish_rate"] == 1.0 and stats["curve", 1]["finish_rate"] == 1.0
@@ -229,23 +230,27 @@ def test_scripted_drivers_reproduce_the_paper_ranking():
 
 def test_speeding_on_open_road_fails_on_the_curved_track():
     """Braking is slow: a driver cannot slow down in time for a curve it has just seen."""
-    sprint = racing.evaluate(racing.sprint_driver, 1, 10, seed=0)
-    careful = racing.evaluate(racing.curve_driver, 1, 10, seed=0)
+    sprint = evaluate(drivers.sprint_driver, 1, 10, seed=0)
+    careful = evaluate(drivers.curve_driver, 1, 10, seed=0)
     assert sprint["contacts"] > 5 and sprint["return"] < careful["return"] - 0.5
 
 
-def test_render_and_draw_track():
-    env = ContextRacingEnv(render_mode="rgb_array")
-    env.reset(seed=0, options={"context": 1})
-    img = env.render()
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.std() > 0
-    assert ContextRacingEnv().render() is None
-    import matplotlib.pyplot as plt
-
+def test_no_render_mode_and_draw_track():
+    with pytest.raises(ValueError, match="render_mode='rgb_array'"):
+        ContextRacingEnv(render_mode="rgb_array")
+    env = ContextRacingEnv()
     fig, ax = plt.subplots()
-    ep = racing.rollout(env, racing.curve_driver, seed=0, context=1)
-    racing.draw_track(ax, 1, [ep, ep.positions], pose=(0.0, 0.0, 0.0), sensors=(0.5, 1.0, 0.5))
+    ep = rollout(env, drivers.curve_driver, seed=0, context=1)
+    draw_track(ax, 1, [ep, ep.positions], pose=env.pose, sensors=env.sensors)
     assert len(ax.lines) > 5
     plt.close(fig)
     with pytest.raises(ValueError, match="context=3"):
-        racing.draw_track(ax, 3)
+        draw_track(ax, 3)
+
+
+def test_film_draws_the_requested_steps():
+    fig, axes = plt.subplots(1, 4)
+    steps = film(axes, drivers.curve_driver, seed=0, context=1)
+    assert len(steps) == 4 and steps[0] == 0 and all(len(ax.lines) > 5 for ax in axes)
+    assert [ax.get_title() for ax in axes] == [f"step {t}" for t in steps]
+    plt.close(fig)

@@ -2,32 +2,31 @@
 
 import numpy as np
 
-from companion import basis, reproduction
-from test_transfer import synthetic_result
+from companion import paper, reproduction, table2
+from standins import synthetic_result
 
 
-def fake_table2(**changes) -> basis.Table2:
+def fake_table2(**changes) -> table2.Table2:
     fields = dict(p=np.array([0.7, 0.3]), empirical_mean=np.array([0.5, 0.25]), true_value=np.array([-0.1, 0.2]),
-                  true_value_se=np.array([0.01, 0.02]), lower=np.array([-0.9, -2.7]), upper=np.array([0.4, 0.4]),
+                  true_value_se=np.array([0.01, 0.02]), expert_value=np.array([-0.12, 0.25]),
+                  expert_value_se=np.array([0.01, 0.02]), lower=np.array([-0.9, -2.7]), upper=np.array([0.4, 0.4]),
                   lower2=np.array([-0.9, -2.7]), upper2=np.array([0.6, 0.8]), value_by_context=np.zeros((2, 2)),
                   ari=1.0, context_agreement=np.ones(2), majority_context=np.array([0, 1]), best_arm=1, gamma=0.99,
                   v_min=-8.0, v_max=1.0, profile="ci", n_expert_episodes=120, n_eval_episodes=400)
     fields.update(changes)
-    return basis.Table2(**fields)
+    return table2.Table2(**fields)
 
 
 def test_example1_rows_are_exact():
     rows = {r["quantity"]: r for r in reproduction.example1_rows()}
-    assert set(rows) == set(reproduction.PAPER_EXAMPLE1)
+    assert set(rows) == set(paper.PAPER_EXAMPLE1)
     for r in rows.values():
         assert abs(r["difference"]) < 1e-12, r
 
 
 def test_example1_rows_follow_the_model(monkeypatch):
-    import companion.bandit as bandit
-
-    original = bandit.example1
-    monkeypatch.setattr(bandit, "example1", lambda: original(accuracy=0.8))
+    original = reproduction.example1
+    monkeypatch.setattr(reproduction, "example1", lambda: original(accuracy=0.8))
     rows = {r["quantity"]: r for r in reproduction.example1_rows()}
     assert abs(rows["E[r|a=1]"]["difference"]) > 0.1   # computed from the model, not copied
 
@@ -45,8 +44,8 @@ def test_results_table_has_claims_with_intervals():
     res = synthetic_result()
     table = reproduction.results_table(fake_table2(), res)
     claims = table.loc[f"Figure 2b (ci, {res.trials} trials)"]
-    assert list(claims.index) == list(reproduction.PAPER_CLAIMS.values())
-    holds = res.claims()["holds"]
-    for key, text in reproduction.PAPER_CLAIMS.items():
-        assert claims.loc[text, "ours"] == ("holds" if holds[key] else "does not hold")
+    assert list(claims.index) == list(paper.PAPER_CLAIMS.values())
+    verdicts = {c.name: c.verdict for c in res.claim_list()}
+    for key, text in paper.PAPER_CLAIMS.items():
+        assert claims.loc[text, "ours"] == verdicts[key]
     assert "[" in claims["uncertainty"].iloc[0]

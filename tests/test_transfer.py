@@ -8,83 +8,16 @@ action that is right in one context. None of the real racing pieces is needed.
 from __future__ import annotations
 
 import json
-import sys
 
-import cloudpickle
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from gymnasium import spaces
-from stable_baselines3 import PPO
 
-from companion import transfer
-from companion.finetune import Evaluator, Finetune, OnlineLearner, make_model, sample
+from companion import replay, results, tables, transfer
+from companion.finetune import Finetune, OnlineLearner, make_model
+from companion.rollout import Evaluator, sample
 from companion.ucb import CausalUCB
-
-cloudpickle.register_pickle_by_value(sys.modules[__name__])  # stand-ins travel to workers
-
-
-class StandInEnv(gym.Env):
-    """Five cells to the finish; in context u the action u + 1 advances, others bump a wall."""
-
-    observation_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
-    action_space = spaces.Discrete(5)
-
-    def __init__(self, p_straight: float = 0.7):
-        self.p_straight = p_straight
-
-    def _obs(self):
-        return np.array([self.pos / 5, self.t / 20, self.np_random.uniform(-0.1, 0.1), 0.0], np.float32)
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.context = int(self.np_random.random() >= self.p_straight)
-        if options and options.get("context") is not None:
-            self.context = int(options["context"])
-        self.pos = self.t = 0
-        return self._obs(), {"context": self.context}
-
-    def step(self, action):
-        self.t += 1
-        reward = -0.003
-        if int(action) == self.context + 1:
-            self.pos += 1
-        else:
-            reward = -0.08
-        terminated = self.pos >= 5
-        reward += 1.0 if terminated else 0.0
-        return self._obs(), reward, terminated, self.t >= 20, {"context": self.context}
-
-
-def stand_in_env() -> gym.Env:
-    return StandInEnv()
-
-
-KWARGS = {"net_arch": [16, 16]}
-
-
-def stand_in_policy(favourite: int, seed: int) -> dict:
-    """A random ActorCriticPolicy whose logits favour action ``favourite``."""
-    model = PPO("MlpPolicy", stand_in_env(), policy_kwargs=KWARGS, seed=seed, device="cpu")
-    with torch.no_grad():
-        model.policy.action_net.bias.zero_()
-        model.policy.action_net.bias[favourite] = 3.0
-    return model.policy.state_dict()
-
-
-def stand_in_setup(**overrides) -> transfer.Setup:
-    base = dict(policies=(stand_in_policy(1, 0), stand_in_policy(2, 1)),
-                direct_imitation=stand_in_policy(0, 2), policy_kwargs=KWARGS,
-                lower=(-1.0, -1.5), upper=(0.6, 0.6), gamma=0.99, episodes=24, eval_every=8,
-                eval_per_context=3, make_env=stand_in_env, scheme=Finetune(update_every=2, replay=4, minibatch=32))
-    return transfer.Setup(**{**base, **overrides})
-
-
-@pytest.fixture
-def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
-    return tmp_path
+from standins import synthetic_result, KWARGS, StandInEnv, stand_in_env, stand_in_policy, stand_in_setup  # noqa: F401
 
 
 def test_sample_follows_probabilities():
@@ -109,7 +42,7 @@ def test_episode_and_evaluation_are_seeded():
             for _ in range(2)]
     assert np.array_equal(runs[0].actions, runs[1].actions) and runs[0].value == runs[1].value
     assert runs[0].context == 0 and len(runs[0].obs) == len(runs[0].rewards)
-    ev = Evaluator(stand_in_env, (0.7, 0.3), 4, 0.99)
+    ev = Evaluator((0.7, 0.3), 4, 0.99, make_env=stand_in_env)
     policy = make_model(env, KWARGS, sd, 1e-4, 0).policy
     assert ev.returns(policy).shape == (2, 4)
     assert ev(policy) == ev(policy)
@@ -117,7 +50,7 @@ def test_episode_and_evaluation_are_seeded():
     per_context = ev.returns(policy).mean(axis=1)
     assert per_context[0] > 0.5 > per_context[1]
     with pytest.raises(ValueError, match="probability vector"):
-        Evaluator(stand_in_env, (0.7, 0.7), 4, 0.99)
+        Evaluator((0.7, 0.7), 4, 0.99, make_env=stand_in_env)
 
 
 def test_update_changes_policy_and_frozen_arm_does_not():
@@ -150,7 +83,7 @@ def test_critic_warmup_leaves_actor_alone():
 def test_algorithm1_loop_records_every_episode():
     setup = stand_in_setup()
     env = stand_in_env()
-    arms, bandit = transfer.method_arms(setup, "causal_ucb", env, seed=0)
+    arms, bandit = transfer.method_arms(setup, "causal_ucb", env, trial=0)
     episodes = transfer.schedule(0, setup.episodes, setup.p_context)
     out = transfer.algorithm1(arms, bandit, env, episodes, lambda p: 0.5, setup.eval_every)
     assert np.all(out["evals"] == 0.5)
@@ -167,6 +100,19 @@ def test_output_arm_is_most_pulled_then_best_mean():
     assert transfer.output_arm(b) == 2  # counts (1, 2, 2): tie broken by the higher mean
 
 
+def test_common_random_numbers_across_methods():
+    """Arm k learns from the same random stream under every method: with caps that never
+    bind, Algorithm 1 and plain UCB make the same choices and get the same returns."""
+    setup = stand_in_setup(episodes=12, eval_every=6, lower=(-10.0, -10.0), upper=(10.0, 10.0),
+                           methods=("causal_ucb", "ucb"))
+    out = transfer.run_trial(setup, 3)
+    for k in ("arms", "returns", "contexts", "evals"):
+        assert np.array_equal(out["causal_ucb"][k], out["ucb"][k]), k
+    bandit, arms, di = transfer.trial_seeds(3, 2)
+    assert transfer.trial_seeds(3, 2) == (bandit, arms, di) and len(set(arms) | {bandit, di}) == 4
+    assert transfer.trial_seeds(4, 2) != (bandit, arms, di)
+
+
 def test_trial_is_reproducible_and_methods_share_contexts():
     setup = stand_in_setup(episodes=12, eval_every=6)
     a, b = transfer.run_trial(setup, 1), transfer.run_trial(setup, 1)
@@ -180,11 +126,11 @@ def test_trial_is_reproducible_and_methods_share_contexts():
     assert by_context.shape == (2, 2) and np.allclose(by_context @ [0.7, 0.3], a["causal_ucb"]["evals"])
 
 
-def test_trials_are_cached_and_parallel_matches_serial(cache):
+def test_trials_are_cached_and_parallel_matches_serial(empty_cache):
     setup = stand_in_setup(episodes=10, eval_every=5)
     serial = transfer.run_trials(setup, 2, jobs=1, progress=False)
-    assert len(list(cache.glob(f"{transfer.STAGE}-*"))) == 2
-    for folder in cache.glob(f"{transfer.STAGE}-*"):   # a damaged trial is rebuilt
+    assert len(list(empty_cache.glob(f"{transfer.STAGE}-*"))) == 2
+    for folder in empty_cache.glob(f"{transfer.STAGE}-*"):   # a damaged trial is rebuilt
         (folder / "trial.npz").write_bytes(b"junk")
         break
     again = transfer.run_trials(setup, 2, jobs=2, progress=False)
@@ -192,7 +138,7 @@ def test_trials_are_cached_and_parallel_matches_serial(cache):
         assert np.array_equal(s["causal_ucb"]["returns"], p["causal_ucb"]["returns"])
 
 
-def test_dask_local_cluster_matches_serial(cache):
+def test_dask_local_cluster_matches_serial(empty_cache):
     distributed = pytest.importorskip("distributed")
     setup = stand_in_setup(episodes=10, eval_every=5)
     expected = transfer.run_trial(setup, 0)
@@ -200,7 +146,7 @@ def test_dask_local_cluster_matches_serial(cache):
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         got = transfer.run_trials(setup, 2, scheduler=cluster.scheduler_address, progress=False)
     assert np.array_equal(got[0]["ucb"]["returns"], expected["ucb"]["returns"])
-    assert len(list(cache.glob(f"{transfer.STAGE}-*"))) == 2
+    assert len(list(empty_cache.glob(f"{transfer.STAGE}-*"))) == 2
 
 
 def test_bad_inputs_are_named():
@@ -213,32 +159,14 @@ def test_bad_inputs_are_named():
 
 def test_smooth_settle_and_ci():
     r = np.array([[1.0, 3.0, 5.0, 7.0]])
-    assert np.allclose(transfer.smooth(r, 2), [[1.0, 2.0, 4.0, 6.0]])
+    assert np.allclose(results.smooth(r, 2), [[1.0, 2.0, 4.0, 6.0]])
     at = np.array([10, 20, 30, 40, 50])
-    assert transfer.settle(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
-    assert transfer.settle(np.ones(5), at) == 10
-    assert transfer.reach(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at, 0.9) == 30
-    assert transfer.reach(np.zeros(5), at, 0.9) == 60  # never: E + M
-    m, lo, hi = transfer.mean_ci([1.0, 2.0, 3.0])
+    assert results.settle(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
+    assert results.settle(np.ones(5), at) == 10
+    assert results.reach(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at, 0.9) == 30
+    assert results.reach(np.zeros(5), at, 0.9) == 60  # never: E + M
+    m, lo, hi = results.mean_ci([1.0, 2.0, 3.0])
     assert m == 2.0 and np.isclose(hi - m, 4.302652729911275 / np.sqrt(3))  # t_{0.975, 2} * sd / sqrt(n)
-
-
-def synthetic_result(n=10, E=40, seed=0) -> transfer.TransferResult:
-    """Made-up trials: causal_ucb always on arm 1 and rising; ucb explores arm 0; DI flat and low."""
-    rng = np.random.default_rng(seed)
-    runs = {}
-    for m, level, wander in (("causal_ucb", 0.4, 0.02), ("ucb", 0.35, 0.1), ("direct_imitation", 0.0, 0.02)):
-        arms = np.ones((n, E), dtype=int)
-        if m == "ucb":
-            arms[:, :8] = rng.integers(0, 2, size=(n, 8))
-        if m == "direct_imitation":
-            arms[:] = 0
-        returns = level + wander * rng.standard_normal((n, E)) - 0.3 * (arms == 0)
-        evals = level + np.linspace(0, 0.1, 4) + 0.01 * rng.standard_normal((n, 4))
-        runs[m] = {"returns": returns, "arms": arms, "contexts": np.zeros((n, E), int), "evals": evals,
-                   "evals_by_context": np.stack([evals + 0.1, evals - 0.2], axis=-1)}
-    return transfer.TransferResult("ci", runs, np.array([10, 20, 30, 40]), 0.5, np.array([0.0, 0.4]), -0.1,
-                                   np.array([[0.1, -0.2], [0.5, 0.2], [0.0, -0.3]]))
 
 
 def test_result_table_claims_and_json():
@@ -247,12 +175,14 @@ def test_result_table_claims_and_json():
     assert np.isnan(table.loc["direct_imitation", "share on worse arm"])
     assert table.loc["causal_ucb", "share on worse arm"] == 0
     assert table.loc["ucb", "share on worse arm"] > 0.05
-    claims = res.claims()["holds"]
-    assert claims["fewer episodes on the worse arm than ucb"] and claims["beats direct imitation"]
-    assert claims["less variance than ucb"] and claims["improves on the best basis policy"]
-    assert claims["closes half the gap to the oracle"]   # 0.4 + 0.1 reaches the oracle's 0.5
+    verdicts = {c.name: c.verdict for c in res.claim_list()}
+    for name in ("fewer episodes on the worse arm than ucb", "beats direct imitation",
+                 "less variance than ucb", "improves on the best basis policy",
+                 "fewer episodes than direct_imitation"):   # DI never gets there
+        assert verdicts[name] == "holds", name
+    assert verdicts["closes half the gap to the oracle"] == "holds"   # 0.4 + 0.1 reaches the oracle's 0.5
     assert res.halfway == 0.45 and np.isclose(res.found_level, 0.35)
-    assert claims["fewer episodes than direct_imitation"]  # DI never gets there
+    assert set(res.halves_agree()) == set(verdicts)
     ctx = res.by_context()
     assert list(ctx.index) == ["mu_0 at start", "mu_1 at start", "pi_DI at start",
                                "causal_ucb at end", "ucb at end", "direct_imitation at end"]
@@ -260,21 +190,24 @@ def test_result_table_claims_and_json():
     doc = json.loads(json.dumps(res.to_json()))
     assert doc["best_arm"] == 1 and len(doc["methods"]["ucb"]["arms"]) == 10
     assert len(doc["methods"]["direct_imitation"]["returns"][0]) == 40
+    schema = {"name", "estimate", "lo", "hi", "verdict", "trials", "holm_p"}
+    assert all(schema <= set(c) and c["verdict"] in ("holds", "refuted", "not established") for c in doc["claims"])
+    assert {c["name"] for c in doc["claims"]} == set(verdicts)
 
 
 def test_sensitivity_on_frozen_arms_prefers_causal_ties():
     # arm 1 is better in both contexts; the caps are equal and below every index
     pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
     setup = stand_in_setup(episodes=60, lower=(-1.0, -1.0), upper=(0.1, 0.1))
-    sens = transfer.sensitivity(setup, pools, trials=6, best_arm=1, ties=("mean",), scales=(1.0,))
+    sens = replay.sensitivity(setup, pools, trials=6, best_arm=1, ties=("mean",), scales=(1.0,))
     share = dict(zip(sens["method"], sens["share"]))
     assert share["causal_ucb"] < share["ucb"]
-    arm = transfer.PoolArm(pools[0], 0)
+    arm = replay.PoolArm(pools[0], 0)
     assert arm.run_episode(None, 4, 1).value == pools[0, 1, 4 % 3] and arm.observe(None) is None
 
 
 def test_numpy_actor_matches_sb3():
-    from companion.finetune import action_probs, actor
+    from companion.rollout import action_probs, actor
 
     policy = make_model(stand_in_env(), KWARGS, stand_in_policy(3, 0), 1e-4, 0).policy
     obs = np.random.default_rng(0).uniform(-1, 1, (7, 4)).astype(np.float32)
@@ -287,7 +220,7 @@ def test_cache_key_follows_scheme_weights_and_settings():
     assert a.params() != stand_in_setup(scheme=Finetune(lr=2e-4, update_every=2, replay=4)).params()
     assert a.params() != stand_in_setup(tie="random").params()
     assert a.params() != stand_in_setup(policies=(stand_in_policy(1, 0), stand_in_policy(2, 9))).params()
-    assert len(a.params()["code"]) == 16
+    assert {"companion.transfer", "companion.ucb", "companion.bounds", "companion.finetune"} <= set(a.params()["code"])
 
 
 def test_tie_share_replays_the_bandit():
@@ -303,12 +236,12 @@ def test_closure_is_undefined_when_the_oracle_is_no_better():
     res = synthetic_result()
     res.oracle_value = 0.3          # below the best basis policy's 0.4: no room to close
     assert res.gap < 0 and np.isnan(res.per_trial("causal_ucb")["closure"]).all()
-    assert not res.claims().loc["closes half the gap to the oracle", "holds"]
+    assert "closes half the gap to the oracle" not in {c.name for c in res.claim_list()}   # untestable
 
 
 def test_compact_table_keeps_every_statistic():
     table = synthetic_result().table()
-    c = transfer.compact(table)
+    c = tables.compact(table)
     assert "final return lo" not in c.columns and "spread" in c.columns
     m, lo, hi = table.loc["ucb", ["final return", "final return lo", "final return hi"]]
     assert c.loc["ucb", "final return"] == f"{m:.3f} [{lo:.3f}, {hi:.3f}]"

@@ -7,26 +7,44 @@ companion's version). The folder holds the payload files written by the stage an
 whose manifest is missing, whose parameters differ, or whose files do not match their
 hashes is stale or damaged: it is deleted and rebuilt, never silently used.
 
+The code that made an artifact is part of its key: :func:`code_key` digests the source
+of the stage's module and of every package module it imports, found by reading the
+imports (docstrings and comments left out), so changing a function a stage calls
+rebuilds it and changing a figure rebuilds nothing. Presentation modules
+(:data:`PRESENTATION`) may not be imported by a stage; :func:`code_key` refuses them.
+
 The root is ``$COMPANION_CACHE`` if set, else ``artifacts/`` at the repository root
 (git-ignored), else ``~/.cache/companion``.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import importlib
+import inspect
 import json
 import os
+import platform
 import shutil
 import tempfile
+import textwrap
 import time
 from collections.abc import Callable, Mapping
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, TypeVar
+
+import gymnasium as gym
 
 from . import __version__
 
 T = TypeVar("T")
 MANIFEST = "MANIFEST.json"
+
+
+REPO = Path(__file__).resolve().parents[2]
+"""The repository root, when the package runs from its checkout (``pip install -e .``)."""
 
 
 def cache_root() -> Path:
@@ -35,8 +53,7 @@ def cache_root() -> Path:
     if env:
         root = Path(env)
     else:
-        repo = Path(__file__).resolve().parents[2]
-        root = repo / "artifacts" if (repo / "pyproject.toml").exists() else Path.home() / ".cache" / "companion"
+        root = REPO / "artifacts" if (REPO / "pyproject.toml").exists() else Path.home() / ".cache" / "companion"
     root.mkdir(parents=True, exist_ok=True)
     return root
 
@@ -136,8 +153,6 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
 
 
 def _machine() -> str:
-    import platform
-
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
@@ -165,3 +180,112 @@ def inventory(stage: str | None = None) -> list[dict[str, Any]]:
                      "built": m.get("built"), "machine": m.get("machine"),
                      "megabytes": round(size / 2**20, 2), "params": m.get("params", {})})
     return sorted(rows, key=lambda r: r["built"] or "")
+
+
+# ---------------------------------------------------------------- keys that follow the code
+PACKAGE = "companion"
+PRESENTATION = ("companion.plotting", "companion.tables", "companion.reproduction", "companion.reference",
+                "companion.cli", "companion.__main__")
+"""Modules (and packages) that draw or print for the book: never part of a cached stage."""
+_SRC = Path(__file__).resolve().parent
+
+
+def code_digest(source: str) -> str:
+    """SHA-256 (16 hex) of Python source as the interpreter sees it: comments and
+    docstrings dropped, so a reworded docstring keeps the cache but any code change rebuilds."""
+    tree = ast.parse(textwrap.dedent(source))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()[:16]
+
+
+def _module_file(name: str, root: Path) -> Path | None:
+    parts = name.split(".")[1:]
+    if parts[0:1] != [] and parts[0] == "":
+        return None
+    if not parts:
+        return root / "__init__.py"
+    rel = Path(*parts)
+    for candidate in (root / rel.with_suffix(".py"), root / rel / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def package_imports(name: str, root: Path = _SRC) -> set[str]:
+    """The package modules that module ``name`` imports (any import statement, at any depth)."""
+    path = _module_file(name, root)
+    if path is None:
+        raise ValueError(f"module {name!r} is not a module of the {PACKAGE} package under {root}")
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.split(".")[0] == PACKAGE}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.split(".")[0] != PACKAGE:
+                continue
+            found.add(mod)
+            found |= {f"{mod}.{a.name}" for a in node.names if _module_file(f"{mod}.{a.name}", root)}
+    return {m for m in found if _module_file(m, root) is not None and m != PACKAGE}
+
+
+def import_closure(name: str, root: Path = _SRC) -> list[str]:
+    """``name`` and every package module it depends on through its imports, sorted."""
+    seen, todo = set(), [name]
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo.extend(package_imports(m, root) - seen)
+    return sorted(seen)
+
+
+def _is_presentation(name: str) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in PRESENTATION)
+
+
+@lru_cache(maxsize=None)
+def _file_digest(path: str, mtime: float) -> str:
+    return code_digest(Path(path).read_text())
+
+
+def code_key(name: str, root: Path = _SRC) -> dict[str, str]:
+    """Module -> digest of its code, for ``name`` and every package module it imports.
+
+    Raises ``ValueError`` if the closure contains a presentation module: a cached stage
+    whose result depended on a figure would be rebuilt by a recolouring.
+    """
+    closure = import_closure(name, root)
+    shown = [m for m in closure if _is_presentation(m)]
+    if shown:
+        raise ValueError(f"stage module {name!r} depends on presentation module(s) {shown}: "
+                         "a cached stage may not import figures or book tables")
+    out = {}
+    for m in closure:
+        path = _module_file(m, root)
+        out[m] = _file_digest(str(path), path.stat().st_mtime)
+    return out
+
+
+def env_fingerprint(env_id: str) -> dict:
+    """What identifies an environment in a cache key: its id, registration kwargs,
+    ``ENV_VERSION`` and the code of its module (with what it imports from the package)."""
+    spec = gym.spec(env_id)
+    entry = spec.entry_point
+    module = importlib.import_module(entry.split(":")[0] if isinstance(entry, str) else entry.__module__)
+    if module.__name__.split(".")[0] == PACKAGE:
+        code: Any = code_key(module.__name__)
+    else:
+        code = code_digest(inspect.getsource(module))
+    return {"id": env_id, "kwargs": spec.kwargs, "max_episode_steps": spec.max_episode_steps,
+            "version": getattr(module, "ENV_VERSION", None), "code": code}

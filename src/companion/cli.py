@@ -1,28 +1,130 @@
-"""Command line: ``python -m companion STAGE --profile {ci,full} [...]``.
+"""Command line: ``python -m companion STAGE --profile {ci,full} [--json PATH] [...]``.
 
-Each stage is a function ``run(args) -> int`` in the module that owns the idea; this
-file only parses the common options and dispatches, so a long run can be started in a
-terminal (with progress bars) instead of a notebook. Results land in the artifact
-cache, so a later notebook or stage loads them instead of recomputing.
+Each stage of the racing pipeline runs outside Jupyter, with progress bars, so a long run
+can be started in a terminal; results land in the artifact cache, where a later notebook
+or stage finds them. :func:`main` parses the arguments and returns an exit code: 0 on
+success, 2 on a user error (one line on stderr: a bad profile, an unreachable
+scheduler), 1 on any other failure (with its traceback).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import json
+import socket
 import sys
+import traceback
+from collections.abc import Callable
+from pathlib import Path
 
-from .profiles import PROFILES
+import numpy as np
+import pandas as pd
 
-STAGES: dict[str, tuple[str, str]] = {
-    "experts": ("companion.experts", "train the two context-aware PPO experts"),
-    "dataset": ("companion.experts", "roll out the expert dataset tau_D (U dropped)"),
-    "basis": ("companion.basis", "cluster tau_D and behaviour-clone the basis policies"),
-    "table2": ("companion.basis", "the Table 2 analogue: E[V|mu_k], E[V|do(mu_k)], l_k, h_k"),
-    "oracle": ("companion.transfer", "train the context-unaware PPO oracle pi*"),
-    "transfer": ("companion.transfer", "Algorithm 1 against its baselines (Fig. 2b)"),
+from . import basis, experts, oracle, profiles, reference, results, table2
+from .plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
+
+
+class UserError(Exception):
+    """An error in what the user asked for: reported in one line, exit code 2."""
+
+
+def _write_json(args, doc) -> None:
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"json: {args.json}")
+
+
+def cmd_experts(args) -> int:
+    bundle = experts.expert_bundle(args.profile, jobs=args.jobs, progress=True)
+    for u, rep in bundle.report.items():
+        print(f"expert U={u}: finish rate {rep['finish_rate']:.1%} over {rep['episodes']} episodes, "
+              f"mean V = {rep['mean_return']:.3f}")
+    _write_json(args, {str(u): r for u, r in bundle.report.items()})
+    return 0
+
+
+def cmd_dataset(args) -> int:
+    data = experts.load_dataset(args.profile, jobs=args.jobs, progress=True)
+    print(f"{len(data)} expert episodes, mean length {data.lengths.mean():.1f}, "
+          f"mean V = {data.returns.mean():.3f} (min {data.returns.min():.3f}, max {data.returns.max():.3f})")
+    _write_json(args, {"n_episodes": len(data), "returns": data.returns.tolist()})
+    return 0
+
+
+def cmd_basis(args) -> int:
+    b = basis.load_basis(args.profile, progress=True)
+    print(f"K = {b.k} basis policies; cluster sizes {np.bincount(b.labels).tolist()}")
+    for name, (test, train) in b.accuracy.items():
+        (r0, f0), (r1, f1) = b.track_returns[name]
+        print(f"{name:6s} held-out accuracy {test:.3f} (train {train:.3f}); V on track 0: {r0:.3f} "
+              f"(finish {f0:.0%}), on track 1: {r1:.3f} (finish {f1:.0%})")
+    _write_json(args, {"k": b.k, "accuracy": b.accuracy, "track_returns": b.track_returns})
+    return 0
+
+
+def cmd_table2(args) -> int:
+    t = table2.table2(args.profile, progress=True)
+    print("arm   P(mu_k)  E[V|mu_k]  E[V|do(mu_k)]     E[V|do(expert)]   l_k     h_k (eq. 4)  h_k (eq. 3)")
+    for k in range(len(t.p)):
+        print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"
+              f"  {t.expert_value[k]:7.3f} +- {t.expert_value_se[k]:.3f}"
+              f"  {t.lower[k]:7.3f}  {t.upper[k]:7.3f}  {t.upper2[k]:11.3f}")
+    print(f"V_l = {t.v_min:.3f}, V_u = {t.v_max:.3f}, gamma = {t.gamma}; ARI vs hidden U = {t.ari:.3f}")
+    _write_json(args, t.to_json())
+    return 0
+
+
+def cmd_oracle(args) -> int:
+    _, value = oracle.load_oracle(args.profile, jobs=args.jobs)
+    budget = profiles.select(oracle.BUDGETS, args.profile)
+    print(oracle.oracle_candidates(args.profile).drop(columns="curve").round(3))
+    print(f"oracle: the better context-unaware PPO candidate, {budget.steps} steps each, mixed value {value:.3f}")
+    _write_json(args, {"profile": profiles.current(args.profile), "steps": budget.steps, "oracle_value": value})
+    return 0
+
+
+def cmd_transfer(args) -> int:
+    result = results.run_experiment(args.profile, jobs=args.jobs, scheduler=args.scheduler)
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.precision", 3):
+        print(result.table())
+        print(result.claims())
+    if args.json:
+        base = Path(args.json)
+        figures = {"fig2b": plot_transfer, "arms": plot_arm_choice, "sensitivity": lambda r: plot_sensitivity(r.sens)}
+        for name, plot in figures.items():
+            path = base.with_name(f"{base.stem}-{name}.png")
+            plot(result).savefig(path, dpi=120)
+            print(f"figure: {path}")
+        Path(args.json).write_text(json.dumps(result.to_json()))
+        print(f"json: {args.json}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    ok, diff = reference.check(args.profile, update=args.update)
+    target = reference.path(args.profile)
+    if args.update:
+        print(f"reference results written: {target}")
+        return 0
+    bad = diff[~diff["ok"]]
+    with pd.option_context("display.width", 250, "display.max_rows", 500, "display.max_colwidth", 60):
+        print(diff if args.verbose or not ok else f"{len(diff)} results within tolerance of {target}")
+        if not ok:
+            print(f"\n{len(bad)} result(s) moved beyond tolerance of {target}:\n{bad}")
+    _write_json(args, {"ok": ok, "moved": bad.reset_index().to_dict(orient="records")})
+    return 0 if ok else 1
+
+
+STAGES: dict[str, tuple[Callable, str]] = {
+    "experts": (cmd_experts, "train the two context-aware PPO experts"),
+    "dataset": (cmd_dataset, "roll out the expert dataset tau_D (U dropped)"),
+    "basis": (cmd_basis, "cluster tau_D and behaviour-clone the basis policies"),
+    "table2": (cmd_table2, "the Table 2 analogue: E[V|mu_k], E[V|do(mu_k)], l_k, h_k"),
+    "oracle": (cmd_oracle, "train the context-unaware PPO oracle pi*"),
+    "transfer": (cmd_transfer, "Algorithm 1 against its baselines (Fig. 2b)"),
+    "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
 }
-"""Stage name -> (module that runs it, one-line description)."""
+"""Stage name -> (function, one-line description)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -30,23 +132,55 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="stage", required=True)
     for name, (_, help_) in STAGES.items():
         s = sub.add_parser(name, help=help_, description=help_)
-        s.add_argument("--profile", choices=PROFILES, default=None,
+        s.add_argument("--profile", choices=profiles.PROFILES, default=None,
                        help="budget profile (default: $COMPANION_PROFILE or full)")
         s.add_argument("--json", metavar="PATH", default=None, help="also write the result as JSON")
         s.add_argument("--jobs", type=int, default=None,
                        help="parallel processes, one torch thread each (default: $COMPANION_JOBS or 2)")
         s.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                       help="run trials on this dask.distributed scheduler")
+                       help="run trials on this dask.distributed scheduler (transfer)")
+        if name == "check":
+            s.add_argument("--update", action="store_true", help="rewrite the reference file with this build's results")
+            s.add_argument("--verbose", action="store_true", help="print every compared number")
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    module_name, _ = STAGES[args.stage]
+def _check(args) -> None:
+    """User errors found before any work starts."""
     try:
-        module = importlib.import_module(module_name)
-        run = getattr(module, f"run_{args.stage}")
-    except (ImportError, AttributeError) as err:
-        print(f"stage {args.stage!r} is not available yet ({err})", file=sys.stderr)
+        args.profile = profiles.current(args.profile)
+        profiles.jobs(args.jobs)
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    if args.scheduler:
+        _check_scheduler(args.scheduler)
+    if args.json and not Path(args.json).resolve().parent.is_dir():
+        raise UserError(f"--json {args.json}: folder {Path(args.json).resolve().parent} does not exist")
+
+
+def _check_scheduler(address: str, timeout: float = 5.0) -> None:
+    """A dask scheduler address must answer a TCP connection within ``timeout`` seconds."""
+    rest = address.split("://", 1)[-1]
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise UserError(f"--scheduler {address!r} is not of the form tcp://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise UserError(f"cannot reach the scheduler at {address}: {err}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one stage; see the module docstring for the exit codes."""
+    args = build_parser().parse_args(argv)
+    run, _ = STAGES[args.stage]
+    try:
+        _check(args)
+        return int(run(args) or 0)
+    except UserError as err:
+        print(f"python -m companion {args.stage}: {err}", file=sys.stderr)
         return 2
-    return int(run(args) or 0)
+    except Exception:   # an import or runtime failure: the real message, and a non-zero exit
+        traceback.print_exc()
+        print(f"python -m companion {args.stage}: failed (traceback above)", file=sys.stderr)
+        return 1

@@ -27,7 +27,7 @@ from its seed whatever else runs in the process.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import gymnasium as gym
@@ -35,7 +35,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from stable_baselines3 import PPO
-from stable_baselines3.common.policies import ActorCriticPolicy
+
+from .rollout import actor, run, sample
 
 
 @dataclass(frozen=True)
@@ -102,59 +103,6 @@ class Trajectory:
     value: float           # discounted return V = sum_t gamma^t r_t
 
 
-def discounted(rewards: np.ndarray, gamma: float) -> float:
-    """V = sum_t gamma^t r_t, the paper's accumulated reward (Sec. 2.2)."""
-    return float(np.sum(np.asarray(rewards, dtype=float) * gamma ** np.arange(len(rewards))))
-
-
-def action_probs(policy: ActorCriticPolicy, obs: np.ndarray) -> np.ndarray:
-    """Action probabilities pi(. | s) for a batch of observations, shape (n, n_actions)."""
-    with torch.no_grad():
-        dist = policy.get_distribution(torch.as_tensor(obs, dtype=torch.float32))
-        return dist.distribution.probs.numpy().astype(float)
-
-
-_ACTIVATIONS = {torch.nn.Tanh: np.tanh, torch.nn.ReLU: lambda x: np.maximum(x, 0.0)}
-
-
-def actor(policy: ActorCriticPolicy) -> Callable[[np.ndarray], np.ndarray]:
-    """A NumPy copy of the policy's actor, obs (n, d) -> pi(. | s) (n, n_actions).
-
-    SB3's ``get_distribution`` costs about 0.4 ms a call on this machine, a NumPy pass
-    through the same weights about 0.03 ms, and a rollout calls it at every step. Falls
-    back to :func:`action_probs` for anything but an MLP of Linear/Tanh/ReLU layers on
-    flat observations. The copy is a snapshot: take a new one after an update.
-    """
-    layers = []
-    if type(policy.features_extractor).__name__ == "FlattenExtractor":
-        for module in [*policy.mlp_extractor.policy_net, policy.action_net]:
-            if isinstance(module, torch.nn.Linear):
-                layers.append((module.weight.detach().numpy().T.astype(float),
-                               module.bias.detach().numpy().astype(float)))
-            elif type(module) in _ACTIVATIONS:
-                layers.append(_ACTIVATIONS[type(module)])
-            else:
-                return lambda obs: action_probs(policy, obs)
-    else:
-        return lambda obs: action_probs(policy, obs)
-
-    def probs(obs: np.ndarray) -> np.ndarray:
-        x = np.asarray(obs, dtype=float).reshape(len(obs), -1)
-        for layer in layers:
-            x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
-        x = np.exp(x - x.max(axis=1, keepdims=True))
-        return x / x.sum(axis=1, keepdims=True)
-
-    return probs
-
-
-def sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One action per row of ``probs`` by inverse CDF with ``rng`` (seeded, torch-free)."""
-    cdf = np.cumsum(probs, axis=1)
-    u = rng.random((len(probs), 1)) * cdf[:, -1:]
-    return np.minimum((u > cdf).sum(axis=1), probs.shape[1] - 1)
-
-
 def make_model(env: gym.Env, policy_kwargs: dict, state_dict: dict, lr: float, seed: int) -> PPO:
     """An SB3 PPO model whose policy starts from a behaviour-cloned ``state_dict``."""
     model = PPO("MlpPolicy", env, policy_kwargs=dict(policy_kwargs), learning_rate=lr,
@@ -189,22 +137,18 @@ class OnlineLearner:
 
     def run_episode(self, env: gym.Env, seed: int, context: int) -> Trajectory:
         """Drive one episode of ``env`` (context forced) with the current policy."""
-        obs, info = env.reset(seed=int(seed), options={"context": int(context)})
-        rows, acts, logps, rews = [], [], [], []
-        terminated = truncated = False
-        pi = actor(self.policy)
-        while not (terminated or truncated):
-            p = pi(obs[None])
-            a = int(sample(p, self.rng)[0])
-            rows.append(obs)
-            acts.append(a)
-            logps.append(np.log(max(p[0, a], 1e-12)))
-            obs, r, terminated, truncated, info = env.step(a)
-            rews.append(r)
-        rews = np.asarray(rews, dtype=float)
-        return Trajectory(np.asarray(rows, np.float32), np.asarray(acts), np.asarray(logps),
-                          rews, np.asarray(obs, np.float32), bool(terminated),
-                          int(info.get("context", context)), discounted(rews, self.gamma))
+        pi, logps = actor(self.policy), []
+
+        def act(obs: np.ndarray, ids: np.ndarray) -> np.ndarray:
+            p = pi(obs)
+            a = sample(p, self.rng)
+            logps.append(np.log(max(p[0, a[0]], 1e-12)))
+            return a
+
+        ro = run([env], [(seed, {"context": int(context)})], act, self.gamma, keep=True)
+        obs = ro.observations[0]
+        return Trajectory(obs[:-1], ro.actions[0], np.asarray(logps), ro.rewards[0], obs[-1],
+                          bool(ro.terminated[0]), int(ro.contexts[0]), float(ro.returns[0]))
 
     def observe(self, traj: Trajectory) -> None:
         """Store an episode; every ``update_every`` episodes, update (Algorithm 1, line 6)."""
@@ -278,49 +222,3 @@ class OnlineLearner:
                 break
         self.policy.set_training_mode(False)
         self.updates += 1
-
-
-class Evaluator:
-    """The mixed value E_{P(U)}[V | pi] of a policy on fixed evaluation seeds.
-
-    ``n_per_context`` episodes in each context with fixed seeds, weighted by P(U): a
-    stratified estimate of the value in Problem 1 (eq. (1)). The action sampling is
-    seeded too, so an unchanged policy gets the same number at every checkpoint
-    (common random numbers across checkpoints and methods). The episodes run in
-    lockstep, one batched forward pass per time step.
-    """
-
-    def __init__(self, make_env: Callable[[], gym.Env], p_context: Sequence[float],
-                 n_per_context: int, gamma: float, seed: int = 10_000):
-        if n_per_context < 1:
-            raise ValueError(f"n_per_context={n_per_context} must be >= 1")
-        self.p = np.asarray(p_context, dtype=float)
-        if self.p.ndim != 1 or np.any(self.p < 0) or not np.isclose(self.p.sum(), 1):
-            raise ValueError(f"p_context={list(p_context)} must be a probability vector")
-        self.gamma, self.seed, self.n = gamma, seed, n_per_context
-        self.contexts = np.repeat(np.arange(len(self.p)), n_per_context)
-        self.envs = [make_env() for _ in self.contexts]
-
-    def returns(self, policy: ActorCriticPolicy) -> np.ndarray:
-        """Every evaluation episode's return V, shape (n_contexts, n_per_context)."""
-        rng = np.random.default_rng(self.seed)
-        obs = np.stack([env.reset(seed=self.seed + j, options={"context": int(u)})[0]
-                        for j, (env, u) in enumerate(zip(self.envs, self.contexts))])
-        value = np.zeros(len(self.envs))
-        discount = np.ones(len(self.envs))
-        alive = np.ones(len(self.envs), dtype=bool)
-        pi = actor(policy)
-        while alive.any():
-            idx = np.flatnonzero(alive)
-            actions = sample(pi(obs[idx]), rng)
-            for j, a in zip(idx, actions):
-                o, r, term, trunc, _ = self.envs[j].step(int(a))
-                obs[j] = o
-                value[j] += discount[j] * r
-                discount[j] *= self.gamma
-                alive[j] = not (term or trunc)
-        return value.reshape(len(self.p), self.n)
-
-    def __call__(self, policy: ActorCriticPolicy) -> float:
-        """The P(U)-weighted mixed value."""
-        return float(self.p @ self.returns(policy).mean(axis=1))

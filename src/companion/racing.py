@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -89,18 +88,15 @@ OBSERVATION = ("heading", "speed", *(f"last action {a}: {ACTIONS[a]}" for a in r
 
 _WALL = 0b1
 
+ENV_VERSION = 0
+"""The environment's version: part of its id and of every cache key that uses it. Bump it
+(and add a line to the class docstring's version history) when the dynamics change."""
+ENV_ID = f"companion/ContextRacing-v{ENV_VERSION}"
+
 
 def turn_rate(v: float) -> float:
     """Heading change of one turn action at speed ``v``, rad: the faster, the wider."""
     return TURN_GAIN / (1.0 + v) ** 2
-
-
-def discounted_return(rewards: Sequence[float], gamma: float = GAMMA) -> float:
-    """The paper's return V = sum_t gamma^t r_t of one episode (Sec. 2.2)."""
-    if not 0.0 <= gamma <= 1.0:
-        raise ValueError(f"gamma={gamma} must be in [0, 1]")
-    r = np.asarray(rewards, dtype=float)
-    return float(np.sum(r * gamma ** np.arange(len(r))))
 
 
 @dataclass(frozen=True)
@@ -207,22 +203,27 @@ class ContextRacingEnv(gym.Env):
     **Episode end.** Terminated on crossing the finish line or at the ``MAX_CONTACTS``-th
     contact step (this companion's rule, not the paper's); truncated after ``max_steps``.
 
-    **Arguments.** ``p_straight`` = P(U = 0) in [0, 1]; ``render_mode`` None or
-    ``"rgb_array"``; ``max_steps`` (500). ``reset(options={"context": u})`` forces U = u;
+    **Arguments.** ``p_straight`` = P(U = 0) in [0, 1]; ``render_mode`` None (the book's
+    figures draw the car from :attr:`pose` and :attr:`sensors`); ``max_steps`` (500). ``reset(options={"context": u})`` forces U = u;
     ``info["context"]`` reports U, for evaluation only.
 
     **Version history.** v0: the calibration in ``CONSTANTS``.
+
+    **Return range.** :meth:`return_range` gives ``(V_l, V_u)`` from the reward rules and
+    :attr:`gamma` the discount of the return, so that code which bounds or scores returns
+    reads them from the task rather than from this module's globals.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": []}
 
     def __init__(self, p_straight: float = P_STRAIGHT, render_mode: str | None = None,
                  max_steps: int = MAX_STEPS):
         if isinstance(p_straight, (bool, np.bool_)) or not (
                 isinstance(p_straight, (int, float, np.integer, np.floating)) and 0.0 <= p_straight <= 1.0):
             raise ValueError(f"p_straight={p_straight!r} must be a probability in [0, 1]")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} must be None or 'rgb_array'")
+        if render_mode is not None:
+            raise ValueError(f"render_mode={render_mode!r} must be None: the figures of "
+                             "companion.plotting.racing draw the car")
         if operator.index(max_steps) < 1:
             raise ValueError(f"max_steps={max_steps} must be >= 1")
         self.p_straight, self.render_mode, self.max_steps = float(p_straight), render_mode, max_steps
@@ -322,210 +323,31 @@ class ContextRacingEnv(gym.Env):
         truncated = not terminated and self._steps >= self.max_steps
         return self._observe(a), reward, terminated, truncated, self._info(contact, finished)
 
-    def render(self):
-        if self.render_mode != "rgb_array":
-            return None
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(4, 4), dpi=80)
-        FigureCanvasAgg(fig)
-        ax = fig.add_axes((0, 0, 1, 1))
-        draw_track(ax, self.context, pose=self._pose, sensors=self._sensors)
-        fig.canvas.draw()
-        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
-
-
-gym.register(id="companion/ContextRacing-v0", entry_point=ContextRacingEnv,
-             max_episode_steps=MAX_STEPS)
-
-
-@dataclass
-class Episode:
-    """One driven episode: what the expert dataset keeps, plus U for evaluation."""
-
-    context: int               # U, for evaluation only
-    observations: np.ndarray   # (T + 1, 10) float32, s_0 .. s_T
-    actions: np.ndarray        # (T,) int, a_0 .. a_{T-1}
-    rewards: np.ndarray        # (T,) float
-    positions: np.ndarray      # (T + 1, 2) car centre, for trajectory plots
-    contacts: np.ndarray       # (T,) bool, step in contact with a wall
-    finished: bool             # crossed the finish line
-    truncated: bool            # stopped by the step limit
-    ret: float                 # the return V = sum_t GAMMA^t r_t
+    @property
+    def pose(self) -> tuple[float, float, float, float]:
+        """``(x, y, heading, speed)`` of the car (for figures)."""
+        return self._pose
 
     @property
-    def steps(self) -> int:
-        return len(self.actions)
+    def sensors(self) -> tuple[float, float, float]:
+        """The three ray readings of the current observation (for figures)."""
+        return self._sensors
+
+    gamma = GAMMA
+    """discount factor of the task's return V"""
+
+    def return_range(self) -> tuple[float, float]:
+        """``(V_l, V_u)`` from the reward rules alone, valid for any policy (Theorem 1 needs
+        R_V in [V_l, V_u]): a contact at every one of ``max_steps`` steps gives
+        ``V_l = R_CONTACT (1 - gamma^T) / (1 - gamma)``; every reward but the terminal
+        ``R_FINISH`` is negative, so ``V <= V_u = R_FINISH``."""
+        worst = min(R_CONTACT, R_STEP, 0.0)
+        return (float(worst * (1 - self.gamma ** self.max_steps) / (1 - self.gamma)), float(max(R_FINISH, 0.0)))
 
 
-def rollout(env: gym.Env, policy: Callable[[np.ndarray], int], seed: int | None,
-            context: int | None = None) -> Episode:
-    """Drive ``policy`` (observation -> action) for one episode of ``env`` from ``seed``.
-
-    ``context`` forces U; None draws it. ``env`` may be wrapped (e.g. ``gym.make``);
-    the bare class truncates itself at ``max_steps``.
-    """
-    obs, info = env.reset(seed=seed, options=None if context is None else {"context": context})
-    observations, positions = [obs], [(info["x"], info["y"])]
-    actions, rewards, contacts = [], [], []
-    terminated = truncated = False
-    while not (terminated or truncated):
-        a = policy(obs)
-        obs, r, terminated, truncated, info = env.step(a)
-        observations.append(obs), positions.append((info["x"], info["y"]))
-        actions.append(int(a)), rewards.append(r), contacts.append(info["contact"])
-    return Episode(info["context"], np.array(observations), np.array(actions, dtype=np.int64),
-                   np.array(rewards), np.array(positions), np.array(contacts, dtype=bool),
-                   bool(info["finished"]), bool(truncated and not terminated),
-                   discounted_return(rewards))
+gym.register(id=ENV_ID, entry_point=ContextRacingEnv, max_episode_steps=MAX_STEPS)
 
 
-def evaluate(policy: Callable[[np.ndarray], int], context: int | None, episodes: int,
-             seed: int = 0, env: gym.Env | None = None) -> dict[str, float]:
-    """Mean return V, its standard error, finish rate, steps and contact steps of a policy."""
-    if operator.index(episodes) < 1:
-        raise ValueError(f"episodes={episodes} must be >= 1")
-    env = env if env is not None else gym.make("companion/ContextRacing-v0")
-    eps = [rollout(env, policy, seed + i, context) for i in range(episodes)]
-    v = np.array([e.ret for e in eps])
-    return {"return": float(v.mean()), "se": float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1
-            else 0.0, "finish_rate": float(np.mean([e.finished for e in eps])),
-            "steps": float(np.mean([e.steps for e in eps])),
-            "contacts": float(np.mean([e.contacts.sum() for e in eps]))}
-
-
-# Scripted drivers: observation -> action, context-unaware like the learner
-def straight_driver(obs: np.ndarray) -> int:
-    """Full speed, holding the start heading: fast on the straight track, lost on curves."""
-    half_turn = 0.5 * turn_rate(float(obs[1]))
-    if abs(obs[0]) > half_turn:
-        return 3 if obs[0] > 0 else 4
-    return 1 if obs[1] < V_MAX else 0
-
-
-def wall_follower(v_target: float = 1.0, balance: float = 0.08,
-                  v_open: float | None = None) -> Callable[[np.ndarray], int]:
-    """A wall follower: turn towards the side whose ray sees more room when the side rays
-    differ by more than ``balance``; hold ``v_target``, or ``v_open`` while the road looks
-    straight (ahead ray clear, side rays balanced)."""
-    v_open = v_target if v_open is None else v_open
-
-    def drive(obs: np.ndarray) -> int:
-        left, ahead, right = obs[7], obs[8], obs[9]
-        goal = v_open if ahead >= 1.0 and abs(left - right) <= balance else v_target
-        if obs[1] > goal + 1e-9:
-            return 2
-        if abs(left - right) > balance:
-            return 4 if left > right else 3
-        return 1 if obs[1] + DV_UP <= goal + 1e-9 else 0
-    return drive
-
-
-curve_driver = wall_follower()
-"""The careful driver: a wall follower at cornering speed, wherever it is."""
-sprint_driver = wall_follower(v_open=V_MAX)
-"""Speeds while the road looks straight and brakes when a curve shows: too late."""
-
-
-def random_driver(seed: int) -> Callable[[np.ndarray], int]:
-    """Uniformly random actions from its own seeded generator."""
-    rng = np.random.default_rng(seed)
-    return lambda obs: int(rng.integers(5))
-
-
-def draw_track(ax, context: int, trajectories: Sequence | None = None, *,
-               pose: tuple | None = None, sensors: Sequence[float] | None = None,
-               color: str = "tab:blue", alpha: float = 0.6, title: str | None = None):
-    """Draw one track: walls, finish line, driven trajectories, the car and its rays.
-
-    :param trajectories: ``Episode`` objects or (n, 2) arrays of car positions.
-    :param pose: ``(x, y, heading, speed)`` of a car to draw, with its rays if ``sensors``.
-    """
-    if context not in TRACKS:
-        raise ValueError(f"context={context!r} must be 0 (straight) or 1 (curved)")
-    t = TRACKS[context]
-    ax.plot(t.centre[:, 0], t.centre[:, 1], color="0.8", lw=0.8, ls="--")
-    for wall in (t.left, t.right):
-        ax.plot(wall[:, 0], wall[:, 1], color="black", lw=1.5)
-    ax.plot(*np.array([t.left[0], t.right[0]]).T, color="black", lw=1.5)
-    ax.plot(*t.finish.T, color="tab:green", lw=3)
-    for traj in trajectories or ():
-        xy = traj.positions if isinstance(traj, Episode) else np.asarray(traj)
-        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=1, alpha=alpha)
-    if pose is not None:
-        x, y, heading = pose[:3]
-        phi = math.pi / 2 + heading
-        if sensors is not None:
-            for da, s in zip((RAY_ANGLE, 0.0, -RAY_ANGLE), sensors):
-                d = RAY_RANGE * np.array([math.cos(phi + da), math.sin(phi + da)])
-                ax.plot([x, x + d[0]], [y, y + d[1]], color="tab:red", lw=0.6, ls=":")
-                ax.plot([x, x + s * d[0]], [y, y + s * d[1]], color="tab:red", lw=1.2)
-                if s < 1.0:
-                    ax.plot(x + s * d[0], y + s * d[1], "o", color="tab:red", ms=3)
-        c, s_ = math.cos(phi), math.sin(phi)
-        corners = np.array([[a * CAR_LENGTH / 2, b * CAR_WIDTH / 2]
-                            for a, b in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
-        box = corners @ np.array([[c, s_], [-s_, c]]) + (x, y)
-        ax.fill(box[:, 0], box[:, 1], color="tab:blue", zorder=3)
-    ax.set_aspect("equal")
-    ax.axis("off")
-    if title:
-        ax.set_title(title, fontsize=10)
-    return ax
-
-
-# For the chapter: budgets, tables and a film strip
-@dataclass(frozen=True)
-class RacingBudget:
-    """Episodes per driver and track in the chapter's comparison."""
-
-    episodes: int
-
-
-BUDGETS = {"ci": RacingBudget(episodes=20), "full": RacingBudget(episodes=200)}
-
-
-def constants_frame():
-    """Every constant of the environment: name, value, meaning, origin (a DataFrame)."""
-    import pandas as pd
-
-    rows = [(n, repr(globals()[n]) if isinstance(globals()[n], tuple) else globals()[n], m, o)
-            for n, (m, o) in CONSTANTS.items()]
-    return pd.DataFrame(rows, columns=["constant", "value", "meaning", "from"]).set_index("constant")
-
-
-def observation_frame(obs: np.ndarray | None = None):
-    """The observation's entries: index, name, bounds, and the values of ``obs`` if given."""
-    import pandas as pd
-
-    space = ContextRacingEnv().observation_space
-    df = pd.DataFrame({"entry": OBSERVATION, "min": space.low, "max": space.high})
-    if obs is not None:
-        df["value"] = obs
-    return df.rename_axis("index")
-
-
-def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
-    """One row per (driver, track) of :func:`evaluate` results (a DataFrame)."""
-    import pandas as pd
-
-    rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
-             "mean V": s["return"], "se": s["se"], "finish rate": s["finish_rate"],
-             "steps": s["steps"], "contact steps": s["contacts"]} for (name, u), s in stats.items()]
-    return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
-
-
-def film(policy: Callable[[np.ndarray], int], seed: int, context: int,
-         frames: int = 6) -> tuple[list[np.ndarray], np.ndarray]:
-    """Rendered images at ``frames`` evenly spaced steps of one episode, and those steps."""
-    env = ContextRacingEnv(render_mode="rgb_array")
-    length = rollout(env, policy, seed, context).steps
-    steps = np.linspace(0, length, frames).round().astype(int)
-    obs, _ = env.reset(seed=seed, options={"context": context})
-    images = [env.render()] if steps[0] == 0 else []
-    for t in range(1, length + 1):
-        obs, *_ = env.step(policy(obs))
-        if t in steps:
-            images.append(env.render())
-    return images, steps
+def make(p_straight: float = P_STRAIGHT, **kwargs) -> gym.Env:
+    """``gym.make`` of the racing environment with P(U = 0) = ``p_straight``."""
+    return gym.make(ENV_ID, p_straight=p_straight, **kwargs)

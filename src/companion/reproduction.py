@@ -9,27 +9,15 @@ Liu et al. (2021).
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
-PAPER_EXAMPLE1 = {"E[r|do(a=0)]": 6.0, "E[r|do(a=1)]": 6.5, "E[r|a=0]": 10.0, "E[r|a=1]": 3.7,
-                  "pi_DI(a=1)": 0.5}
-"""Example 1 as printed (quoted, not computed)."""
-
-PAPER_CLAIMS = {
-    "fewer episodes than ucb": "Alg. 1 finds the best basis policy much faster than UCB without bounds",
-    "fewer episodes than direct_imitation": "Alg. 1 needs fewer episodes than direct imitation",
-    "less variance than ucb": "Alg. 1 has the lowest training variance (vs UCB)",
-    "less variance than direct_imitation": "Alg. 1 has the lowest training variance (vs direct imitation)",
-    "beats direct imitation": "Alg. 1 ends above direct imitation",
-    "fewer episodes on the worse arm than ucb": "the caps cut the exploration of the worse basis policy",
-}
-"""The claims the paper makes about Figure 2b (paraphrased; each holds there, by the text),
-keyed by the rows of :meth:`companion.transfer.TransferResult.claims`."""
-
+from .bandit import example1
+from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
+from .results import run_experiment
+from .table2 import table2 as build_table2
 
 def example1_rows() -> list[dict]:
     """Example 1: the exact values of our model of Table 1 beside the printed ones."""
-    from .bandit import example1
-
     m = example1()
     do, obs, di = m.interventional_means(), m.observational_means(), m.direct_imitation()
     ours = {"E[r|do(a=0)]": do[0], "E[r|do(a=1)]": do[1], "E[r|a=0]": obs[0], "E[r|a=1]": obs[1],
@@ -40,8 +28,6 @@ def example1_rows() -> list[dict]:
 
 def table2_rows(t) -> list[dict]:
     """Table 2: our racing analogue (a :class:`companion.basis.Table2`) beside the printed one."""
-    from .basis import PAPER_TABLE2
-
     rows = []
     for key, sym in (("empirical_mean", "E[V|mu_{k}]"), ("true_value", "E[V|do(mu_{k})]"),
                      ("lower", "l_{k}"), ("upper", "h_{k}")):
@@ -55,15 +41,14 @@ def table2_rows(t) -> list[dict]:
 
 
 def claim_rows(result) -> list[dict]:
-    """Figure 2b: each of the paper's claims, and whether it holds in our trials (95% CI)."""
-    c = result.claims()
+    """Figure 2b: each of the paper's claims, and our verdict on it (three states, Holm)."""
+    claims = {c.name: c for c in result.claim_list()}
     rows = []
     for key, text in PAPER_CLAIMS.items():
-        r = c.loc[key]
+        c = claims[key]
         rows.append({"result": f"Figure 2b ({result.profile}, {result.trials} trials)", "quantity": text,
-                     "paper": "holds", "ours": "holds" if r["holds"] else "does not hold",
-                     "difference": np.nan,
-                     "uncertainty": f"{r['statistic']} = {r['estimate']:.3g} [{r['lo']:.3g}, {r['hi']:.3g}]"})
+                     "paper": "holds (by its text)", "ours": c.verdict, "difference": np.nan,
+                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], Holm p {c.holm_p:.2g}"})
     return rows
 
 
@@ -71,16 +56,10 @@ def results_table(table2=None, transfer_result=None):
     """Paper beside ours for Example 1, Table 2 and Figure 2b's claims (a DataFrame).
 
     ``table2`` and ``transfer_result`` default to the cached results of the profile in
-    force (:func:`companion.basis.table2`, :func:`companion.transfer.run_experiment`)."""
-    import pandas as pd
-
+    force (:func:`companion.table2.table2`, :func:`companion.results.run_experiment`)."""
     if table2 is None:
-        from .basis import table2 as build_table2
-
         table2 = build_table2()
     if transfer_result is None:
-        from .transfer import run_experiment
-
         transfer_result = run_experiment(sensitivity_study=False)
     rows = example1_rows() + table2_rows(table2) + claim_rows(transfer_result)
     return pd.DataFrame(rows).set_index(["result", "quantity"])

@@ -1,0 +1,91 @@
+"""The book's tables: data frames with human labels, built from the package's results.
+
+Presentation only: nothing cached imports this module, so changing a label or a format
+rebuilds nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from . import racing
+from .experts import TRACK_NAMES
+from .paper import PAPER_TABLE2
+
+
+def _value(v):
+    """A constant as the table shows it: tuples joined, floats as they are."""
+    return ", ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else v
+
+
+def constants_frame():
+    """Every constant of the environment: name, value, meaning, origin (a DataFrame)."""
+    rows = [(n, _value(getattr(racing, n)), m, o) for n, (m, o) in racing.CONSTANTS.items()]
+    return pd.DataFrame(rows, columns=["constant", "value", "meaning", "from"]).set_index("constant")
+
+
+def observation_frame(obs: np.ndarray | None = None):
+    """The observation's entries: index, name, bounds, and the values of ``obs`` if given."""
+    space = racing.ContextRacingEnv().observation_space
+    df = pd.DataFrame({"entry": racing.OBSERVATION, "min": space.low, "max": space.high})
+    if obs is not None:
+        df["value"] = obs
+    return df.rename_axis("index")
+
+
+def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
+    """One row per (driver, track) of :func:`evaluate` results (a DataFrame)."""
+    rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
+             "mean V": s["return"], "se": s["se"], "finish rate": s["finish_rate"],
+             "steps": s["steps"], "contact steps": s["contacts"]} for (name, u), s in stats.items()]
+    return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
+
+
+def runs_frame(bundle):
+    """Every PPO run of both experts on its own track, the chosen ones marked (a DataFrame)."""
+    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": j == bundle.chosen[u],
+             "finish rate": r["finish_rate"], "mean V": r["mean_return"], "mean steps": r["mean_steps"],
+             "mean V, greedy": r["greedy_mean_return"], "mean steps, greedy": r["greedy_mean_steps"]}
+            for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
+    return pd.DataFrame(rows).set_index(["expert", "seed"]).round(3)
+
+
+def table2_frame(t, paper: bool = True):
+    """Our Table 2 as a pandas DataFrame, with the paper's printed rows beside (quoted)."""
+    rows = {}
+    for k in range(len(t.p)):
+        rows[f"mu_{k} (ours)"] = {"P(mu_k)": t.p[k], "E[V|mu_k]": t.empirical_mean[k],
+                                  "E[V|do(mu_k)]": t.true_value[k], "SE": t.true_value_se[k],
+                                  "E[V|do(expert)]": t.expert_value[k], "l_k": t.lower[k],
+                                  "h_k eq. (4)": t.upper[k], "h_k eq. (3)": t.upper2[k]}
+        if paper and k < 2:
+            q = PAPER_TABLE2
+            rows[f"mu_{k} (paper, quoted)"] = {"E[V|mu_k]": q["empirical_mean"][k], "E[V|do(mu_k)]": q["true_value"][k],
+                                               "l_k": q["lower"][k], "h_k eq. (4)": q["upper"][k]}
+    return pd.DataFrame(rows).T.round(3).fillna("")
+
+
+def clone_report_frame(b):
+    """Held-out action accuracy and return per track (finish rate) of every clone and expert."""
+    rows = {}
+    for name, per_track in b.track_returns.items():
+        test, train = b.accuracy.get(name, [float("nan")] * 2)
+        rows[name] = {"held-out accuracy": test, "train accuracy": train,
+                      **{f"V, {TRACK_NAMES[u]}": v for u, (v, _) in enumerate(per_track)},
+                      **{f"finish, {TRACK_NAMES[u]}": f for u, (_, f) in enumerate(per_track)}}
+    return pd.DataFrame(rows).T.round(3).fillna("")
+
+
+def compact(table, digits: int = 3):
+    """``result.table()`` with each statistic as one "mean [lo, hi]" column (for reading)."""
+    out = {}
+    for col in table.columns:
+        if col.endswith((" lo", " hi")):
+            continue
+        if f"{col} lo" in table.columns:
+            out[col] = [f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if np.isfinite(m) else ""
+                        for m, lo, hi in zip(table[col], table[f"{col} lo"], table[f"{col} hi"])]
+        else:
+            out[col] = [f"{v:.{digits}f}" for v in table[col]]
+    return pd.DataFrame(out, index=table.index)
