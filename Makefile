@@ -1,6 +1,7 @@
 # Two jobs for a new user (see README):
 #   make book   builds the whole book at paper scale (COMPANION_PROFILE=full) into _build/html
 #   make test   unit tests + every notebook under the small ci profile + a clean -W book build
+#   make lab    JupyterLab on notebooks/, each .md chapter opening as a notebook (profile ci by default)
 PYTHON   ?= python3.11
 VENV     := .venv
 PY       := $(VENV)/bin/python
@@ -9,7 +10,7 @@ PY       := $(VENV)/bin/python
 PIP_ARGS ?=
 STAMP    := $(VENV)/.installed
 
-.PHONY: book test venv browser-deps clean clean-cache
+.PHONY: book test lab venv browser-deps clean clean-cache
 
 venv: $(STAMP)
 
@@ -32,6 +33,20 @@ book: $(STAMP)
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
+
+# JupyterLab on the chapters. jupytext's viewer opens a .md chapter as a notebook; autosave is
+# off so that opening or running a chapter never rewrites its .md (save with Ctrl+S to keep an
+# edit). Both settings go into the venv's labconfig, not into your home folder. As root, --allow-root.
+LAB_SETTINGS := $(VENV)/etc/jupyter/labconfig/default_setting_overrides.json
+COMPANION_PROFILE ?= ci
+LAB_ARGS ?=
+lab: $(STAMP)
+	$(VENV)/bin/jupytext-config --settings-file $(LAB_SETTINGS) set-default-viewer markdown myst
+	$(PY) -c 'import json, pathlib, sys; p = pathlib.Path(sys.argv[1]); s = json.loads(p.read_text()); \
+	  s.setdefault("@jupyterlab/docmanager-extension:plugin", {})["autosave"] = False; \
+	  p.write_text(json.dumps(s, indent=2) + "\n")' $(LAB_SETTINGS)
+	COMPANION_PROFILE=$(COMPANION_PROFILE) $(VENV)/bin/jupyter lab --notebook-dir=notebooks \
+	  $$( [ "$$(id -u)" = 0 ] && echo --allow-root ) $(LAB_ARGS)
 
 # Debian's chromium + chromedriver for the browser test (needs root or sudo when missing)
 browser-deps:

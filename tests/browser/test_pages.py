@@ -11,7 +11,6 @@ a page that embeds widget state must show a slider. Screenshots are saved under
 from __future__ import annotations
 
 import os
-import shutil
 import time
 from html.parser import HTMLParser
 from pathlib import Path
@@ -61,26 +60,6 @@ def test_book_was_built():
     assert HTML.is_dir(), f"no built book at {HTML}: build it first (make test does)"
     names = {p.name for p in book_pages()}
     assert "intro.html" in names, sorted(names)
-
-
-@pytest.fixture(scope="module")
-def driver():
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    chromedriver = shutil.which("chromedriver")
-    assert chromium and chromedriver, "install Debian's chromium and chromium-driver (make test does)"
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = chromium
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--window-size=1280,1600", "--allow-file-access-from-files"):
-        opts.add_argument(flag)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    d = webdriver.Chrome(service=Service(chromedriver), options=opts)
-    yield d
-    d.quit()
 
 
 @pytest.mark.parametrize("page", book_pages(), ids=lambda p: str(p.relative_to(HTML)))

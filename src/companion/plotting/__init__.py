@@ -145,7 +145,7 @@ def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float 
                            v_max: float = 11.0) -> plt.Figure:
     """Theorem 1's eq. (2) and eq. (3) bounds for Example 1 with ``P(U=0)=p0`` and the expert's
     accuracy, against the true effects (the static and the interactive figure of the chapter)."""
-    from .bandit import example1
+    from ..bandit import example1
 
     model = example1(p0, accuracy)
     bounds = {"eq. (2)": model.causal_bounds(v_min, v_max, expert_optimal=False),
