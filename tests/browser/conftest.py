@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import tempfile
 
 import pytest
 
 
-def new_driver(width: int = 1280, height: int = 1600):
-    """A headless Chromium that keeps no state and makes no network lookups of its own."""
+def new_driver(home: str, width: int = 1280, height: int = 1600):
+    """A headless Chromium that makes no network lookups of its own and keeps its profile,
+    crash reports and caches under ``home`` (a temporary folder), not in the user's."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -19,14 +22,18 @@ def new_driver(width: int = 1280, height: int = 1600):
     opts.binary_location = chromium
     for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
                  "--no-first-run", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", f"--window-size={width},{height}", "--allow-file-access-from-files"):
+                 "--disable-sync", f"--window-size={width},{height}", "--allow-file-access-from-files",
+                 f"--user-data-dir={os.path.join(home, 'profile')}"):
         opts.add_argument(flag)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=Service(chromedriver), options=opts)
+    env = dict(os.environ, HOME=home, XDG_CONFIG_HOME=os.path.join(home, ".config"),
+               XDG_CACHE_HOME=os.path.join(home, ".cache"))
+    return webdriver.Chrome(service=Service(chromedriver, env=env), options=opts)
 
 
 @pytest.fixture(scope="module")
 def driver():
-    d = new_driver()
-    yield d
-    d.quit()
+    with tempfile.TemporaryDirectory(prefix="chromium-") as home:
+        d = new_driver(home)
+        yield d
+        d.quit()

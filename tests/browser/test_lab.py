@@ -1,8 +1,8 @@
 """Browser test of the live path: JupyterLab opens the chapters as notebooks and runs them.
 
 It starts JupyterLab on ``notebooks/`` as ``make lab`` does (jupytext's notebook viewer
-for ``.md``, autosave off), on a free loopback port, with its config, data, runtime,
-settings and workspace folders and its checkpoints in a temporary folder, and
+for ``.md``, autosave off), on a free loopback port, with its home, config, data,
+runtime, settings and workspace folders and its checkpoints in a temporary folder, and
 ``COMPANION_PROFILE=ci`` in the server's environment (the kernel inherits it). In
 headless Chromium it opens chapter 01, runs every cell and waits for a figure (an
 ``<img>`` in an output); then it opens chapter 02, runs it, moves the explorer's first
@@ -66,9 +66,11 @@ def lab(tmp_path_factory):
     overrides = json.loads(settings.read_text())
     overrides["@jupyterlab/docmanager-extension:plugin"]["autosave"] = False
     overrides["@jupyterlab/notebook-extension:tracker"] = {"windowingMode": "none"}
+    overrides["@jupyterlab/apputils-extension:notification"] = {"fetchNews": "false"}
     settings.write_text(json.dumps(overrides))
 
-    env = dict(os.environ, COMPANION_PROFILE="ci", OMP_NUM_THREADS="1",
+    env = dict(os.environ, COMPANION_PROFILE="ci", OMP_NUM_THREADS="1", HOME=str(tmp / "home"),
+               MPLCONFIGDIR=str(tmp / "matplotlib"),
                JUPYTER_CONFIG_DIR=str(config), JUPYTER_DATA_DIR=str(tmp / "data"),
                JUPYTER_RUNTIME_DIR=str(tmp / "runtime"), JUPYTERLAB_SETTINGS_DIR=str(tmp / "settings"),
                JUPYTERLAB_WORKSPACES_DIR=str(tmp / "workspaces"), IPYTHONDIR=str(tmp / "ipython"),
@@ -120,29 +122,31 @@ def lab(tmp_path_factory):
 
 # ---- JupyterLab, driven through window.jupyterapp ----------------------------------------
 
-_NOTEBOOK = """
-const w = window.jupyterapp && window.jupyterapp.shell.currentWidget;
-if (!w || !w.content || !w.content.model || !w.sessionContext) return null;
-if (!w.context.path.endsWith(arguments[0])) return null;
-const k = w.sessionContext.session && w.sessionContext.session.kernel;
-return k ? k.status : null;
+_FIND = """
+const app = window.jupyterapp;
+const w = app && Array.from(app.shell.widgets('main')).find(w => w.context && w.context.path === arguments[0]);
 """
 
-_PROGRESS = """
-const nb = window.jupyterapp.shell.currentWidget.content;
-const cells = Array.from(nb.model.cells).filter(c => c.type === 'code');
+_KERNEL = _FIND + """
+if (!w || !w.content || !w.content.model || !w.sessionContext.session) return null;
+app.shell.activateById(w.id);
+return w.sessionContext.session.kernel ? w.sessionContext.session.kernel.status : null;
+"""
+
+_PROGRESS = _FIND + """
+const cells = Array.from(w.content.model.cells).filter(c => c.type === 'code');
 const errors = [];
 for (const c of cells) for (let i = 0; i < c.outputs.length; i++) {
   const o = c.outputs.get(i).toJSON();
   if (o.output_type === 'error') errors.push(o.ename + ': ' + o.evalue);
 }
-const status = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel.status;
+const idle = w.sessionContext.session.kernel.status === 'idle';
 return {done: cells.filter(c => c.executionCount !== null).length, total: cells.length,
-        busy: cells.filter(c => c.executionCount === null).length > 0 || status !== 'idle', errors};
+        busy: !idle || cells.some(c => c.executionCount === null), errors};
 """
 
-_IMAGES = """
-return Array.from(window.jupyterapp.shell.currentWidget.node.querySelectorAll('.jp-OutputArea-output img'))
+_IMAGES = _FIND + """
+return Array.from(w.node.querySelectorAll('.jp-OutputArea-output img'))
   .filter(i => i.complete && i.naturalWidth > 0).map(i => i.src.length);
 """
 
@@ -161,11 +165,12 @@ def _open_and_run(driver, base: str, token: str, chapter: str) -> dict:
     """Open ``notebooks/<chapter>`` in JupyterLab as a notebook and run all its cells."""
     driver.get(f"{base}/lab/tree/{chapter}?token={token}")
     _wait(f"{chapter} opened as a notebook with an idle kernel", START_TIMEOUT,
-          lambda: driver.execute_script(_NOTEBOOK, chapter) == "idle")
-    driver.execute_script("window.jupyterapp.commands.execute('notebook:run-all-cells');")
+          lambda: driver.execute_script(_KERNEL, chapter) == "idle")
+    driver.execute_script(_FIND + "app.shell.activateById(w.id); app.commands.execute('notebook:run-all-cells');",
+                          chapter)
 
     def finished():
-        p = driver.execute_script(_PROGRESS)
+        p = driver.execute_script(_PROGRESS, chapter)
         assert not p["errors"], f"{chapter} raised in the kernel: {p['errors']}"
         return p if p["done"] == p["total"] and not p["busy"] else None
 
@@ -173,28 +178,32 @@ def _open_and_run(driver, base: str, token: str, chapter: str) -> dict:
 
 
 def test_chapter01_runs_and_draws(driver, lab):
-    progress = _open_and_run(driver, *lab, "01_bandit_example.md")
+    chapter = "01_bandit_example.md"
+    progress = _open_and_run(driver, *lab, chapter)
     assert progress["total"] > 3, progress
-    images = _wait("a figure (an <img> output) in chapter 01", 30, lambda: driver.execute_script(_IMAGES))
+    images = _wait("a figure (an <img> output) in chapter 01", 30,
+                   lambda: driver.execute_script(_IMAGES, chapter))
     assert images, "chapter 01 ran but shows no figure"
 
 
 def test_chapter02_slider_redraws(driver, lab):
-    from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
 
-    _open_and_run(driver, *lab, "02_causal_bounds.md")
-    widget = ".jp-OutputArea-output .widget-interact"
-    _wait("the explorer's sliders rendered", 60, lambda: driver.execute_script(
-        f"return document.querySelectorAll('{widget} .widget-slider .noUi-handle').length"))
-    figure = f"{widget} .widget-output img"
-    src = lambda: driver.execute_script(  # noqa: E731
-        f"const i = document.querySelector('{figure}'); return i && i.naturalWidth > 0 ? i.src : null")
-    before = _wait("the explorer's first figure", REDRAW_TIMEOUT, src)
-    handle = driver.find_element(By.CSS_SELECTOR, f"{widget} .widget-slider .noUi-handle")
+    chapter = "02_causal_bounds.md"
+    _open_and_run(driver, *lab, chapter)
+    explorer = ".jp-OutputArea-output .widget-interact"
+    handle = _wait("the explorer's sliders rendered", 60, lambda: driver.execute_script(
+        _FIND + f"return w.node.querySelector('{explorer} .widget-slider .noUi-handle');", chapter))
+
+    def figure():
+        return driver.execute_script(_FIND + f"""
+            const i = w.node.querySelector('{explorer} .widget-output img');
+            return i && i.complete && i.naturalWidth > 0 ? i.src : null;""", chapter)
+
+    before = _wait("the explorer's first figure", REDRAW_TIMEOUT, figure)
     driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", handle)
     handle.click()
     handle.send_keys(Keys.ARROW_RIGHT)
-    after = _wait("the explorer redrawn after the slider moved", REDRAW_TIMEOUT,
-                  lambda: (s := src()) and s != before and s)
+    after = _wait("the explorer redrawn after its first slider moved", REDRAW_TIMEOUT,
+                  lambda: (src := figure()) and src != before and src)
     assert after != before
