@@ -34,6 +34,8 @@ sphinx:
     - sphinx_proof
   local_extensions:
     companion_assets: book/_ext
+    companion_plotly: book/_ext
+    companion_downloads: book/_ext
   config:
     # offline: MathJax is vendored too (book/_static/mathjax/NOTICE.md)
     mathjax_path: mathjax/tex-chtml.js
