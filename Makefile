@@ -1,6 +1,7 @@
 # Two jobs for a new user (see README):
 #   make book   builds the whole book at paper scale (COMPANION_PROFILE=full) into _build/html
 #   make test   unit tests + every notebook under the small ci profile + a clean -W book build
+#   make pdf    the whole book as one PDF (_build/companion.pdf), offline, after make book
 #   make lab    JupyterLab on notebooks/, each .md chapter opening as a notebook (profile ci by default)
 PYTHON   ?= python3.11
 VENV     := .venv
@@ -10,7 +11,7 @@ PY       := $(VENV)/bin/python
 PIP_ARGS ?=
 STAMP    := $(VENV)/.installed
 
-.PHONY: book test lab venv browser-deps clean clean-cache
+.PHONY: book pdf test lab venv browser-deps clean clean-cache
 
 venv: $(STAMP)
 
@@ -33,6 +34,14 @@ book: $(STAMP)
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
+
+# One PDF of the whole book, offline: the single-page HTML of the same executed notebooks
+# (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with
+# links relative to the folder's top, so it is printed from a copy placed there.
+pdf: book browser-deps
+	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build --builder singlehtml .
+	cp _build/singlehtml/book/intro.html _build/singlehtml/companion.html
+	$(PY) book/_ext/print_pdf.py _build/singlehtml/companion.html _build/companion.pdf
 
 # JupyterLab on the chapters. jupytext's viewer opens a .md chapter as a notebook; autosave is
 # off so that opening or running a chapter never rewrites its .md (save with Ctrl+S to keep an

@@ -58,7 +58,8 @@ def slider_figure(steps: Mapping[str, Sequence], *, label: str, active: int = 0,
              args=[{"visible": [k // n == j for k in range(n * len(steps))]}])
         for j, name in enumerate(steps)])]
     fig.update_layout(sliders=sliders, font=FONT, template="plotly_white",
-                      margin=dict(l=60, r=20, t=60, b=40), **layout)
+                      margin=dict(l=60, r=20, t=60, b=40))
+    fig.update_layout(**layout)
     return fig
 
 
@@ -120,9 +121,11 @@ def bounds_explorer(p0s: Sequence[float], accuracies: Sequence[float], v_min: fl
         steps[f"{p0:.2f}"] = traces
     names = list(steps)
     fig = slider_figure(steps, label="P(U=0)", active=names.index(f"{active:.2f}"), cols=2,
-                        subplot_titles=["action a=0", "action a=1"], height=480)
+                        subplot_titles=["action a=0", "action a=1"], height=560,
+                        legend=dict(orientation="h", x=0, y=-0.62, yanchor="top"))
     fig.update_xaxes(title_text="expert accuracy")
-    fig.update_yaxes(title_text="reward", range=[v_min - 0.3, v_max + 0.3])
+    fig.update_yaxes(range=[v_min - 0.3, v_max + 0.3])
+    fig.update_yaxes(title_text="reward", row=1, col=1)
     return fig
 
 
