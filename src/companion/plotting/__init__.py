@@ -1,7 +1,8 @@
 """Figures shared by the chapters: one style, a mean-and-band curve, the causal graphs.
 
 Every chapter imports from here instead of pasting plotting code (the notebooks hold
-the argument; the drawing lives in the package).
+the argument; the drawing lives in the package). The slider figures that work without a kernel
+(plotly) are in ``companion.plotting.interactive``.
 """
 
 from __future__ import annotations
