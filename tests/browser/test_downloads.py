@@ -16,7 +16,6 @@ from urllib.parse import unquote, urlsplit
 
 import nbformat
 import pytest
-import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 HTML = Path(os.environ.get("BOOK_HTML", ROOT / ".test_build" / "_build" / "html")).resolve()
@@ -24,8 +23,9 @@ HTML = Path(os.environ.get("BOOK_HTML", ROOT / ".test_build" / "_build" / "html"
 
 def chapters() -> list[str]:
     """The toc's chapters that are notebooks (``notebooks/<name>``)."""
-    return re.findall(r"file:\s*(notebooks/\S+)", (ROOT / "_toc.yml").read_text()) or \
-        [str(p.relative_to(ROOT).with_suffix("")) for p in sorted((ROOT / "notebooks").glob("*.md"))]
+    found = re.findall(r"file:\s*(notebooks/\S+)", (ROOT / "_toc.yml").read_text())
+    assert found, "_toc.yml names no chapter under notebooks/"
+    return found
 
 
 def _linked(page: Path, suffix: str) -> Path:
@@ -39,7 +39,6 @@ def _linked(page: Path, suffix: str) -> Path:
 
 @pytest.mark.parametrize("chapter", chapters())
 def test_chapter_offers_notebook_and_source(chapter: str):
-    assert yaml.safe_load((ROOT / "_toc.yml").read_text()), "empty _toc.yml"
     page = HTML / f"{chapter}.html"
     assert page.is_file(), f"no page {page}: build the book first (make test does)"
     nb = nbformat.read(_linked(page, ".ipynb"), as_version=4)
