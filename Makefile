@@ -39,11 +39,24 @@ browser-deps:
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium chromium-driver >/dev/null; }
 
+# Each chapter is executed once: nbval runs it as a test and stores the executed notebook
+# in the build's jupyter-cache (conftest.py), where the -W build finds it by the hash of
+# its code cells; a chapter that failed or changed is not found there and is executed
+# again. The build's log says which chapters it took from the cache and which it ran.
+TEST_BUILD := .test_build
 test: $(STAMP) browser-deps
-	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15
-	rm -rf .test_build
-	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output .test_build .
-	BOOK_HTML=.test_build/_build/html $(PY) -m pytest -q tests/browser
+	rm -rf $(TEST_BUILD)
+	@start=$$(date +%s); \
+	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
+	  $(PY) -m pytest -q --durations=15 || exit 1; \
+	mid=$$(date +%s); \
+	{ COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
+	  echo $$? > $(TEST_BUILD)/build.rc; } 2>&1 | tee $(TEST_BUILD)/build.log; \
+	[ "$$(cat $(TEST_BUILD)/build.rc)" = 0 ] || exit 1; \
+	echo "make test: pytest $$(( mid - start )) s, book build $$(( $$(date +%s) - mid )) s;" \
+	  "chapters from nbval's cache: $$(grep -c 'Using cached notebook' $(TEST_BUILD)/build.log)," \
+	  "executed again by the build: $$(grep -c 'Executing notebook using' $(TEST_BUILD)/build.log)"
+	BOOK_HTML=$(TEST_BUILD)/_build/html $(PY) -m pytest -q tests/browser
 
 clean:
 	rm -rf _build .test_build

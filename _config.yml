@@ -34,6 +34,7 @@ sphinx:
     - sphinx_proof
   local_extensions:
     companion_assets: book/_ext
+    companion_provenance: book/_ext   # the footer line on every page: commit, lock, profile, date, machine
   config:
     # offline: MathJax is vendored too (book/_static/mathjax/NOTICE.md)
     mathjax_path: mathjax/tex-chtml.js
@@ -45,6 +46,8 @@ sphinx:
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_static_path: ["book/_static"]
+    # a wider content column, compact tables and wrapping code for 1280 px screens
+    html_css_files: ["companion.css"]
     # ipywidgets offline: require.js and the widget manager are vendored (see book/_static/widgets/NOTICE.md)
     nb_ipywidgets_js:
       widgets/require.js: {}

@@ -16,3 +16,4 @@ parts:
     chapters:
       - file: notebooks/08_errata
       - file: notebooks/09_reproduce
+      - file: book/glossary

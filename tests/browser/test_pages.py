@@ -4,14 +4,22 @@ Run after a book build (``make test`` does it): ``pytest tests/browser`` with
 ``BOOK_HTML`` pointing at the HTML folder (default ``.test_build/_build/html``).
 For every page it asserts: no JavaScript error in the console, every image loaded
 (``naturalWidth > 0``), and every internal link (file and ``#anchor``) resolves;
-a page that embeds widget state must show a slider. Screenshots are saved under
+a page that embeds widget state must show a slider; the page shows its provenance
+(commit, digest of ``environment.lock``, profile, date, machine) and it matches this
+checkout; at 1280 px no table and no code cell is wider than its column. Without a
+browser, the paper's structure is checked in the HTML: Problem 1, Example 1 and
+Theorem 1 numbered and labelled, the equations numbered (1)-(4) as in the paper, and
+every glossary row linked to where its symbol is defined. Screenshots are saved under
 ``test-artifacts/screenshots/``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import shutil
+import subprocess
 import time
 from html.parser import HTMLParser
 from pathlib import Path
@@ -114,6 +122,9 @@ def test_page(driver, page: Path):
             "return document.querySelectorAll('.widget-slider, .jupyter-widgets input[type=range]').length")
         assert n > 0, f"{page.name} embeds widget state but shows no slider"
 
+    check_provenance(driver, page)
+    check_no_overflow(driver, page)
+
     bad = []
     for href in scan(page).links:
         parts = urlsplit(href)
@@ -127,3 +138,99 @@ def test_page(driver, page: Path):
         elif parts.fragment and target.suffix == ".html" and unquote(parts.fragment) not in scan(target).ids:
             bad.append(href)
     assert not bad, f"internal links that do not resolve on {page.name}: {bad}"
+
+
+def checkout_commit() -> str | None:
+    done = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True)
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def check_provenance(driver, page: Path) -> None:
+    """The footer line of book/_ext/companion_provenance.py, shown and true to this checkout."""
+    info = driver.execute_script("""
+        const el = document.querySelector('.companion-provenance');
+        if (!el) return null;
+        const r = el.getBoundingClientRect();
+        return {text: el.textContent, shown: r.width > 0 && r.height > 0, ...el.dataset};""")
+    assert info, f"{page.name} shows no provenance footer"
+    assert info["shown"], f"{page.name}: the provenance footer is hidden"
+    assert re.fullmatch(r"[0-9a-f]{40}", info["commit"]), f"{page.name}: commit {info['commit']!r}"
+    short = info["commit"][:10]
+    assert short in info["text"], f"{page.name}: the footer does not print commit {short}"
+    head = checkout_commit()
+    if head:
+        assert info["commit"] == head, f"{page.name} was built from {info['commit']}, the checkout is at {head}"
+    assert info["dirty"] in ("true", "false"), info["dirty"]
+    lock = hashlib.sha256((ROOT / "environment.lock").read_bytes()).hexdigest()[:12]
+    assert info["lock"] == lock and lock in info["text"], f"{page.name}: lock {info['lock']!r}, the file's is {lock}"
+    assert info["profile"] in ("ci", "full") and info["profile"] in info["text"], info["profile"]
+    assert re.fullmatch(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", info["built"]), info["built"]
+    assert info["cpus"].isdigit() and info["platform"], (info["cpus"], info["platform"])
+
+
+OVERFLOW_JS = """
+const out = [];
+const check = (el, what) => {
+  const box = el.closest('.pst-scrollable-table-container, div.cell_output, div.cell_input, div.output, div.highlight')
+              || el.parentElement;
+  for (const [node, name] of [[el, 'itself'], [box, 'its container']]) {
+    if (node.scrollWidth > node.clientWidth + 1)
+      out.push(`${what} (${name}: ${node.scrollWidth} px in ${node.clientWidth} px): ${el.textContent.trim().slice(0, 60)}`);
+  }
+};
+document.querySelectorAll('article table').forEach(t => check(t, 'table'));
+document.querySelectorAll('article div.cell pre, article div.highlight pre').forEach(p => check(p, 'code'));
+return out;
+"""
+
+
+def check_no_overflow(driver, page: Path) -> None:
+    """At 1280 px (the driver's window) tables and code cells fit their column."""
+    assert driver.execute_script("return window.innerWidth") == 1280
+    wide = driver.execute_script(OVERFLOW_JS)
+    assert not wide, f"{page.name}: content wider than its column at 1280 px: {wide}"
+
+
+# The paper's structure, read from the HTML (no browser needed)
+
+def _page(name: str) -> str:
+    path = HTML / name
+    if not path.exists():
+        pytest.skip(f"{name} is not in this build")
+    return path.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("page, label, caption", [
+    ("book/intro.html", "prob-transfer", "Definition 1"),
+    ("notebooks/01_bandit_example.html", "ex-bandit", "Example 1"),
+    ("notebooks/02_causal_bounds.html", "thm-bounds", "Theorem 1"),
+])
+def test_numbered_statements(page, label, caption):
+    html = _page(page)
+    m = re.search(rf'<div class="proof [^"]*" id="{label}".*?<span class="caption-number">([^<]*)</span>', html, re.S)
+    assert m, f"no numbered statement {label!r} on {page}"
+    assert m.group(1).strip() == caption, (label, m.group(1))
+
+
+@pytest.mark.parametrize("page, label, number", [
+    ("book/intro.html", "eq-learner-problem", 1),
+    ("book/intro.html", "eq-ucb-index", 2),
+    ("notebooks/02_causal_bounds.html", "eq-bound-always", 3),
+    ("notebooks/02_causal_bounds.html", "eq-bound-expert", 4),
+])
+def test_equations_carry_the_papers_numbers(page, label, number):
+    html = _page(page)
+    m = re.search(rf'<span class="eqno">\((\d+)\)<a class="headerlink" href="#equation-{label}"', html)
+    assert m, f"equation {label!r} is not numbered on {page}"
+    assert int(m.group(1)) == number, f"{label} is ({m.group(1)}), the paper's number is ({number})"
+
+
+def test_glossary_links_every_symbol():
+    html = _page("book/glossary.html")
+    rows = re.findall(r"<tr[^>]*>(.*?)</tr>", html, re.S)
+    body = [r for r in rows if "<td" in r]
+    assert len(body) >= 25, f"the glossary has {len(body)} rows"
+    for row in body:
+        cells = re.findall(r"<td[^>]*>(.*?)</td>", row, re.S)
+        assert len(cells) == 4, row[:200]
+        assert '<a class="reference internal"' in cells[2], f"glossary row without a link: {cells[0][:120]}"

@@ -143,17 +143,17 @@ def plot_bounds(ax: Axes, bounds: dict[str, tuple[np.ndarray, np.ndarray]], trut
 
 def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float = 1.0,
                            v_max: float = 11.0) -> plt.Figure:
-    """Theorem 1's eq. (2) and eq. (3) bounds for Example 1 with ``P(U=0)=p0`` and the expert's
+    """Theorem 1's bounds (3) and (4) (the paper's numbers) for Example 1 with ``P(U=0)=p0`` and the expert's
     accuracy, against the true effects (the static and the interactive figure of the chapter)."""
-    from .bandit import example1
+    from ..bandit import example1
 
     model = example1(p0, accuracy)
-    bounds = {"eq. (2)": model.causal_bounds(v_min, v_max, expert_optimal=False),
-              "eq. (3)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
+    bounds = {"bound (3)": model.causal_bounds(v_min, v_max, expert_optimal=False),
+              "bound (4)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
     fig, ax = plt.subplots(figsize=(6.4, 3.4))
     plot_bounds(ax, bounds, model.interventional_means(), model.observational_means())
     holds = "holds" if model.expert_optimal() else "fails"
-    ax.set_title(f"P(U=0)={p0:.2f}, expert accuracy={accuracy:.2f}: eq. (3)'s assumption {holds}",
+    ax.set_title(f"P(U=0)={p0:.2f}, expert accuracy={accuracy:.2f}: the assumption of (4) {holds}",
                  fontsize=9)
     ax.set_ylabel("reward")
     ax.set_ylim(v_min - 0.03 * (v_max - v_min), v_max + 0.03 * (v_max - v_min))
