@@ -60,8 +60,8 @@ def provenance(root: Path) -> dict[str, str]:
 
 def footer_html(p: dict[str, str]) -> str:
     e = {k: html.escape(v, quote=True) for k, v in p.items()}
-    tree = {"false": "clean tree", "true": f"uncommitted changes in {e['changed']} files",
-            "unknown": "tree state unknown"}[p["dirty"]]
+    files = "1 file" if p["changed"] == "1" else f"{e['changed']} files"
+    tree = {"false": "clean tree", "true": f"uncommitted changes in {files}", "unknown": "tree state unknown"}[p["dirty"]]
     attrs = " ".join(f'data-{k}="{e[k]}"' for k in ("commit", "dirty", "lock", "profile", "built", "cpus", "platform"))
     return (
         f'<div class="companion-provenance" {attrs}>'
