@@ -166,7 +166,7 @@ def test_cap_binds_until():
     i = cap_binds_until(0.407, 0.22)
     # the index value + sqrt(2 log i / i) crosses h between i - 1 and i
     assert 0.22 + np.sqrt(2 * np.log(i) / i) < 0.407 <= 0.22 + np.sqrt(2 * np.log(i - 1) / (i - 1))
-    assert cap_binds_until(0.5, 0.6) == 1
+    assert cap_binds_until(0.5, 0.6, horizon=5_000) == 5_000  # value above the cap: binds for good
     assert cap_binds_until(0.407, 0.22, scale=3) > i     # more exploration: the cap binds longer
     with pytest.raises(ValueError, match="scale=0"):
         cap_binds_until(0.4, 0.2, scale=0)

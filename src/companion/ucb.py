@@ -44,14 +44,15 @@ def cap_binds_until(h: float, value: float, scale: float = 1.0, horizon: int = 1
     ``value + sqrt(2 scale log(i) / i)``. While that exceeds ``h``, the cap decides (every
     capped index is ``h`` and the tie rule picks); afterwards the capped and the plain
     indices of the best arm agree, and Algorithm 1 explores like plain UCB. Returns
-    ``horizon`` if the index stays above ``h`` that long, 1 if it starts below it.
+    ``horizon`` if the index stays above ``h`` that long, in particular whenever
+    ``value >= h`` (the index ``value + bonus`` then never falls below the cap).
     """
     if not np.isfinite(h) or not np.isfinite(value):
         raise ValueError(f"h={h} and value={value} must be finite")
     if scale <= 0:
         raise ValueError(f"scale={scale} must be > 0")
-    if value >= h:
-        return 1
+    if value >= h:  # the index stays above value >= h: the cap binds for good
+        return int(horizon)
     i = np.arange(2, horizon + 1, dtype=float)
     below = np.flatnonzero(value + np.sqrt(2 * scale * np.log(i) / i) < h)
     return int(i[below[0]]) if len(below) else int(horizon)

@@ -1,0 +1,552 @@
+"""When do the causal bounds help? Algorithm 1 against plain UCB over a grid of settings.
+
+The paper (Liu et al., 2021) shows Algorithm 1 in one setting. This module maps the
+bandit part of it around Example 1: the regret ratio of Algorithm 1 (UCB capped by
+Theorem 1's bounds, with line 1's pruning) to plain UCB, with a paired bootstrap 95%
+interval over seeds, as P(U), the expert's accuracy, the number of expert records N,
+the exploration scale, the tie rule, the bound (eq. (3) or eq. (4) of the paper) and
+the gap between the arms vary.
+
+:func:`simulate` is Algorithm 1's arm selection (as :class:`companion.ucb.CausalUCB`)
+run on many seeds at once with NumPy: the same floating-point operations in the same
+order, so it reproduces ``CausalUCB``'s arm sequences exactly (``tests/test_study.py``).
+Each grid is one top-level function returning JSON-ready rows; :func:`bandit_map`
+collects them and :func:`main` writes ``{"bandit": [...], "racing": []}``.
+
+Seeds: seed ``s`` draws the episodes (context and reward noise) exactly as
+:func:`companion.bandit.run_policy` does for seed ``s``, so Algorithm 1 and UCB meet the
+same episodes (common random numbers); the expert records behind the bounds of seed
+``s`` are drawn with seed ``DATA_SEED + s``, so their sampling error is part of the
+interval; the random tie rule draws from ``TIE_SEED + s``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .bandit import BanditModel, example1
+from .bounds import causal_bounds
+from .profiles import PROFILES, current, select
+from .ucb import TIE_RULES, cap_binds_until
+
+BOUNDS = ("eq3", "eq4")
+"""eq. (3): Theorem 1's always-valid bound; eq. (4): the bound under the expert assumption"""
+ORDERS = ("best=1", "best=0")
+"""which index the better arm of Example 1 has: as printed (a=1 is better), or swapped"""
+NOISE = 1.0
+"""reward noise Uniform[-NOISE, NOISE], as in chapter 03: returns of Example 1 in [0, 12]"""
+DATA_SEED = 1_000_000
+TIE_SEED = 2_000_000
+BOOT_SEED = 12
+
+
+@dataclass(frozen=True)
+class StudyBudget:
+    """Budgets of the bandit study for one profile."""
+
+    seeds: int
+    """independent runs per cell (each: its episodes, its expert records, its tie draws)"""
+    horizon: int
+    """rounds T per run"""
+    records: int
+    """expert records N behind the bounds where N is not a factor"""
+    n_records: tuple[int, ...]
+    """the values of N on the map"""
+    boot: int
+    """bootstrap resamples of the seeds for each interval"""
+
+
+BUDGETS = {"ci": StudyBudget(seeds=200, horizon=2_000, records=2_000,
+                             n_records=(20, 100, 1_000, 10_000), boot=1_000),
+           "full": StudyBudget(seeds=500, horizon=10_000, records=10_000,
+                               n_records=(20, 100, 1_000, 10_000), boot=2_000)}
+
+
+def budget(profile: str | None = None) -> StudyBudget:
+    """The study's budgets for the profile in force (``$COMPANION_PROFILE``)."""
+    return select(BUDGETS, profile)
+
+
+# ---- the vectorised Algorithm 1 ---------------------------------------------------------
+def _log_table(horizon: int) -> np.ndarray:
+    # f(i) = log i with math.log, the very function CausalUCB calls (np.log may differ by an ulp)
+    return np.array([0.0] + [math.log(i) for i in range(1, horizon + 1)])
+
+
+def simulate(values: np.ndarray, lower=None, upper=None, scale: float = 1.0, tie: str = "mean",
+             tie_draws: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Algorithm 1's arm selection (lines 1-8, running means, ``f(i) = log i``) on many runs at once.
+
+    :param values: the return arm ``k`` would pay in round ``t`` of run ``s``, shape ``(S, T, K)``.
+    :param lower: ``l_k``, shape ``(K,)`` or ``(S, K)``; default ``-inf`` (plain UCB).
+    :param upper: ``h_k``, same shapes; default ``+inf``.
+    :param scale: ``H_k = V_hat_k + sqrt(2 scale log(i) / T_k)``, as in ``CausalUCB``.
+    :param tie: ``"mean"``, ``"random"`` or ``"index"``, as in ``CausalUCB``.
+    :param tie_draws: uniforms in ``[0, 1)``, shape ``(S, T)``, for ``tie="random"``: a tie
+        among ``n`` arms in round ``t`` goes to the ``floor(u * n)``-th of them.
+    :returns: ``arms`` (S, T), ``changed`` (S, T) whether the capped choice differs from the
+        plain argmax of ``H_k`` in that state, ``tied`` (S, T) whether several arms shared the
+        highest capped index, ``active`` (S, K) the arms left by line 1.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 3 or 0 in values.shape:
+        raise ValueError(f"values must have shape (runs, rounds, arms), got {values.shape}")
+    S, T, K = values.shape
+    if tie not in TIE_RULES:
+        raise ValueError(f"tie={tie!r} is not one of {TIE_RULES}")
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale={scale} must be a finite number > 0")
+    lo = np.broadcast_to(np.full(K, -np.inf) if lower is None else np.asarray(lower, float), (S, K))
+    hi = np.broadcast_to(np.full(K, np.inf) if upper is None else np.asarray(upper, float), (S, K))
+    if np.any(lo > hi):
+        raise ValueError("lower > upper for some arm: the bounds disagree")
+    if tie == "random":
+        if tie_draws is None or np.shape(tie_draws) != (S, T):
+            raise ValueError(f"tie='random' needs tie_draws of shape {(S, T)}")
+        tie_draws = np.asarray(tie_draws, dtype=float)
+    # line 1: remove every arm k with h_k < l_max
+    active = ~(hi < lo.max(axis=1, keepdims=True))
+    n_active = active.sum(axis=1)
+    cap = np.where(active, hi, -np.inf)
+    flog = _log_table(T)
+    means, counts = np.zeros((S, K)), np.zeros((S, K), dtype=np.int64)
+    arms = np.empty((S, T), dtype=np.int8 if K < 128 else np.int64)
+    changed, tied = np.zeros((S, T), dtype=bool), np.zeros((S, T), dtype=bool)
+    rows = np.arange(S)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for t in range(T):
+            unpulled = active & (counts == 0)
+            line2 = unpulled.any(axis=1)           # line 2: each remaining arm once, in order
+            i = np.maximum(t - n_active + 1, 1)    # the paper's episode index
+            f = flog[np.minimum(i, T)]
+            # eq. (2): H_k(i) = V_hat_k(i-1) + sqrt(2 scale f(i) / T_k(i-1))
+            H = np.where(counts > 0, means + np.sqrt(2.0 * scale * f[:, None] / counts), np.inf)
+            H = np.where(active, H, -np.inf)
+            capped = np.minimum(H, cap)              # line 4: min{H_k, h_k}
+            best = capped.max(axis=1, keepdims=True)
+            ties = capped == best                    # line 5: argmax, then the tie rule
+            n_ties = ties.sum(axis=1)
+            if tie == "index":
+                k = ties.argmax(axis=1)
+            elif tie == "mean":
+                m = np.where(ties, means, -np.inf)
+                k = (ties & (means == m.max(axis=1, keepdims=True))).argmax(axis=1)
+            else:
+                j = np.floor(tie_draws[:, t] * n_ties).astype(np.int64)
+                k = (np.cumsum(ties, axis=1) > j[:, None]).argmax(axis=1)
+            k = np.where(line2, unpulled.argmax(axis=1), k)
+            changed[:, t] = ~line2 & (H.argmax(axis=1) != k)
+            tied[:, t] = ~line2 & (n_ties > 1)
+            v = values[rows, t, k]
+            c, mk = counts[rows, k], means[rows, k]
+            means[rows, k] = np.where(c == 0, v, mk + (v - mk) / (c + 1))  # line 7, running mean
+            counts[rows, k] = c + 1                                       # line 8
+            arms[:, t] = k
+    return {"arms": arms, "changed": changed, "tied": tied, "active": active}
+
+
+# ---- settings around Example 1 ---------------------------------------------------------
+@dataclass(frozen=True)
+class Cell:
+    """One setting of the map; the defaults are Example 1's (with chapter 03's noise and scale)."""
+
+    p_context: float = 0.5
+    """P(U = 0)"""
+    accuracy: float = 0.9
+    """the expert plays the context's better arm with this probability"""
+    n_records: int | None = None
+    """expert records N behind the bounds (None: the profile's ``records``)"""
+    scale: float = 144.0
+    """exploration scale; 144 = (V_u - V_l)^2, UCB1 on returns rescaled to [0, 1]"""
+    tie: str = "mean"
+    """Algorithm 1's tie rule on line 5"""
+    bound: str = "eq4"
+    """eq3 (always valid) or eq4 (the expert assumption)"""
+    gap: float | None = None
+    """E[r|do(a=1)] - E[r|do(a=0)], set by shifting arm 1's rewards (None: as Example 1 gives)"""
+    order: str = "best=1"
+    """which index the better arm has (the printed order has a=1 better)"""
+
+    def check(self) -> Cell:
+        """Return the cell if every factor is valid, else raise ``ValueError`` naming it."""
+        if not 0 < self.p_context < 1:
+            raise ValueError(f"p_context={self.p_context!r} must lie in (0, 1)")
+        if not 0 <= self.accuracy <= 1:
+            raise ValueError(f"accuracy={self.accuracy!r} must lie in [0, 1]")
+        if self.n_records is not None and (int(self.n_records) != self.n_records or self.n_records < 1):
+            raise ValueError(f"n_records={self.n_records!r} must be an integer >= 1")
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"scale={self.scale!r} must be a finite number > 0")
+        if self.tie not in TIE_RULES:
+            raise ValueError(f"tie={self.tie!r} is not one of {TIE_RULES}")
+        if self.bound not in BOUNDS:
+            raise ValueError(f"bound={self.bound!r} is not one of {BOUNDS}")
+        if self.gap is not None and not (np.isfinite(self.gap) and self.gap != 0):
+            raise ValueError(f"gap={self.gap!r} must be a finite non-zero number")
+        if self.order not in ORDERS:
+            raise ValueError(f"order={self.order!r} is not one of {ORDERS}")
+        return self
+
+    def model(self) -> BanditModel:
+        """Example 1 at this P(U) and accuracy, arm 1 shifted to the gap, arms in this order."""
+        base = example1(self.p_context, self.accuracy)
+        r = base.rewards.copy()
+        if self.gap is not None:
+            natural = float(np.diff(base.interventional_means())[0])
+            r[:, 1] += self.gap - natural
+        e = base.expert
+        if self.order == "best=0":
+            r, e = r[:, ::-1], e[:, ::-1]
+        return BanditModel(base.p_context, r, e)
+
+
+def value_range(model: BanditModel, noise: float = NOISE) -> tuple[float, float]:
+    """``[V_l, V_u]`` from the reward range widened by the noise (chapter 03's choice)."""
+    return float(model.rewards.min() - noise), float(model.rewards.max() + noise)
+
+
+def episodes(model: BanditModel, horizon: int, seeds, noise: float = NOISE) -> np.ndarray:
+    """The returns every arm would pay, shape ``(S, T, K)``: seed ``s`` as ``run_policy`` draws it."""
+    return np.stack([model.sample_rounds(horizon, np.random.default_rng(int(s)), noise) for s in seeds])
+
+
+def tie_uniforms(horizon: int, seeds) -> np.ndarray:
+    """The random tie rule's uniforms, shape ``(S, T)``, seed ``s`` from ``TIE_SEED + s``."""
+    return np.stack([np.random.default_rng(TIE_SEED + int(s)).random(horizon) for s in seeds])
+
+
+def data_bounds(model: BanditModel, n_records: int, seeds, bound: str,
+                noise: float = NOISE) -> tuple[np.ndarray, np.ndarray]:
+    """Theorem 1's bounds from ``n_records`` expert records per seed, shape ``(S, K)`` each."""
+    v_l, v_u = value_range(model, noise)
+    out = [causal_bounds(*model.sample_expert(n_records, seed=DATA_SEED + int(s), noise=noise),
+                         v_l, v_u, n_arms=model.n_arms, expert_optimal=(bound == "eq4")) for s in seeds]
+    return np.array([lo for lo, _ in out]), np.array([hi for _, hi in out])
+
+
+def ratio_interval(a: np.ndarray, b: np.ndarray, boot: int, level: float = 0.95,
+                   seed: int = BOOT_SEED) -> tuple[float, float, float]:
+    """``mean(a) / mean(b)`` and its paired percentile-bootstrap interval over the seeds."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape or a.ndim != 1 or a.size < 2:
+        raise ValueError(f"a and b must be equal 1-D arrays of >= 2 runs, got {a.shape} and {b.shape}")
+    if b.mean() <= 0:
+        raise ValueError(f"mean(b)={b.mean()} must be > 0 for a ratio")
+    idx = np.random.default_rng(seed).integers(a.size, size=(boot, a.size))
+    r = a[idx].mean(axis=1) / np.maximum(b[idx].mean(axis=1), 1e-300)
+    q = (1 - level) / 2
+    return float(a.mean() / b.mean()), float(np.quantile(r, q)), float(np.quantile(r, 1 - q))
+
+
+def regret_of(model: BanditModel, arms: np.ndarray) -> np.ndarray:
+    """Cumulative pseudo-regret at T per run, ``sum_t (max_a E[r|do(a)] - E[r|do(a_t)])``."""
+    value = model.interventional_means()
+    return (value.max() - value)[arms].sum(axis=1)
+
+
+class _Runs:
+    """Episodes and plain-UCB runs shared by the cells that meet the same model (common random numbers)."""
+
+    def __init__(self, seeds, horizon: int) -> None:
+        self.seeds, self.horizon = list(seeds), int(horizon)
+        self._values, self._ucb, self._bounds = {}, {}, {}
+
+    def values(self, model: BanditModel) -> np.ndarray:
+        key = (model.p_context.tobytes(), model.rewards.tobytes())
+        if key not in self._values:
+            self._values = {key: episodes(model, self.horizon, self.seeds)}  # keep one table
+        return self._values[key]
+
+    def bounds(self, model: BanditModel, n_records: int, bound: str) -> tuple[np.ndarray, np.ndarray]:
+        key = (model.p_context.tobytes(), model.rewards.tobytes(), model.expert.tobytes(),
+               int(n_records), bound)
+        if key not in self._bounds:
+            self._bounds[key] = data_bounds(model, n_records, self.seeds, bound)
+        return self._bounds[key]
+
+    def ucb(self, model: BanditModel, scale: float) -> np.ndarray:
+        key = (model.p_context.tobytes(), model.rewards.tobytes(), float(scale))
+        if key not in self._ucb:
+            self._ucb[key] = regret_of(model, simulate(self.values(model), scale=scale)["arms"])
+        return self._ucb[key]
+
+
+def _factors(cell: Cell, B: StudyBudget) -> dict:
+    d = asdict(cell)
+    d["n_records"] = cell.n_records or B.records
+    return d
+
+
+def run_cell(cell: Cell, B: StudyBudget, runs: _Runs | None = None) -> dict:
+    """One cell: Algorithm 1 (bounds from fresh records per seed) against plain UCB, same episodes.
+
+    :returns: a JSON-ready row: the factors, the realised ``gap`` and ``best_arm``,
+        ``estimate``/``lo``/``hi`` (regret ratio Alg. 1 / UCB with its 95% interval), ``n``
+        (seeds), the mean caps, ``cap_binds_until`` (the cap of the best arm, from the
+        mean caps), ``changed`` (share of rounds in which the cap changed the choice),
+        ``tied`` (share decided by the tie rule), ``pruned`` (share of runs where line 1
+        removed an arm) and the assumption of eq. (4).
+    """
+    cell.check()
+    runs = runs or _Runs(range(B.seeds), B.horizon)
+    model = cell.model()
+    n_rec = int(cell.n_records or B.records)
+    values = runs.values(model)
+    lower, upper = runs.bounds(model, n_rec, cell.bound)
+    draws = tie_uniforms(runs.horizon, runs.seeds) if cell.tie == "random" else None
+    out = simulate(values, lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
+    alg, ucb = regret_of(model, out["arms"]), runs.ucb(model, cell.scale)
+    est, lo, hi = ratio_interval(alg, ucb, B.boot)
+    truth = model.interventional_means()
+    best, sub = int(truth.argmax()), int(truth.argmin())
+    h = upper.mean(axis=0)
+    helps, hurts = windows(lower, upper, truth, cell.scale, 100 * runs.horizon)
+    return {**_factors(cell, B), "gap": float(truth[1] - truth[0]), "best_arm": best,
+            "estimate": est, "lo": lo, "hi": hi, "n": len(runs.seeds), "horizon": runs.horizon,
+            "regret_alg1": float(alg.mean()), "regret_ucb": float(ucb.mean()),
+            "h_best": float(h[best]), "h_sub": float(h[sub]), "value_best": float(truth[best]),
+            "cap_binds_until": cap_binds_until(float(h[best]), float(truth[best]), cell.scale,
+                                               horizon=100 * runs.horizon),
+            "helps_until": float(np.median(helps)), "hurts_until": float(np.median(hurts)),
+            "changed": float(out["changed"].mean()), "tied": float(out["tied"].mean()),
+            "last_change": float(np.mean([np.flatnonzero(c)[-1] + 1 if c.any() else 0
+                                          for c in out["changed"]])),
+            "pruned": float((~out["active"]).any(axis=1).mean()),
+            "assumption_holds": bool(model.expert_optimal())}
+
+
+def binds_until(h, value: float, scale: float, horizon: int) -> np.ndarray:
+    """:func:`companion.ucb.cap_binds_until` for many caps at once (same numbers, element-wise).
+
+    The first episode ``i >= 2`` with ``value + sqrt(2 scale log(i) / i) < h``; ``horizon``
+    if there is none up to it (in particular when ``value >= h``).
+    """
+    h = np.atleast_1d(np.asarray(h, dtype=float))
+    i = np.arange(2, horizon + 1, dtype=float)
+    index = value + np.sqrt(2 * scale * np.log(i) / i)
+    run_min = np.minimum.accumulate(index)          # first crossing of index = of its running min
+    pos = np.searchsorted(-run_min, -h, side="right")  # first position with run_min < h
+    return np.where(pos < i.size, i[np.minimum(pos, i.size - 1)], horizon).astype(np.int64)
+
+
+def windows(lower: np.ndarray, upper: np.ndarray, truth: np.ndarray, scale: float,
+            horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Derived, per run: how long the caps can help and how long they can hurt (two arms or more).
+
+    With the best arm ``b`` pulled in almost every episode, its index is about
+    ``v_b + sqrt(2 scale log(i) / i)``. The cap of a worse arm ``w`` can turn a choice away
+    from it (help) only while ``h_w <= min{H_b, h_b}``: so only if ``h_w <= h_b`` and until
+    the best arm's index falls below ``h_w`` (``binds_until(h_w)``; for good if
+    ``h_w <= v_b``). With a common cap (eq. (4)) that is the tie phase. The cap of the best
+    arm can turn a choice away from it (hurt) only if ``h_b < h_w`` and while ``H_b > h_b``.
+    :returns: ``(helps_until, hurts_until)``, 0 where the window is empty.
+    """
+    b = int(np.argmax(truth))
+    others = [k for k in range(truth.size) if k != b]
+    h_b = upper[:, b]
+    h_w = upper[:, others].min(axis=1)              # the lowest cap among the worse arms
+    help_ = np.where(h_w <= h_b, binds_until(h_w, float(truth[b]), scale, horizon), 0)
+    hurt = np.where(h_b < upper[:, others].max(axis=1),
+                    binds_until(h_b, float(truth[b]), scale, horizon), 0)
+    return help_, hurt
+
+
+MATTERS = 0.1
+"""a cap window "matters" when it lasts at least this share of the horizon T (our choice)"""
+
+
+def cap_matters(row: dict) -> bool:
+    """Derived from the bounds alone: can the caps help over a tenth of the horizon or more?
+
+    True when the median run's ``helps_until`` (:func:`windows`) reaches ``MATTERS * T``.
+    """
+    return bool(row["helps_until"] >= MATTERS * row["horizon"])
+
+
+# ---- the grids ----------------------------------------------------------------------------
+P_CONTEXT = (0.1, 0.2, 0.5, 0.7, 0.9)
+ACCURACY = (0.6, 0.75, 0.9, 0.99)
+SCALES = (1.0, 9.0, 36.0, 144.0)
+GAPS = (0.1, 0.25, 0.5, 1.0)
+PANELS = {"p_context x accuracy": ("p_context", "accuracy"),
+          "n_records x scale": ("n_records", "scale"),
+          "tie x scale": ("tie", "scale"),
+          "gap x bound": ("gap", "bound")}
+"""The pairs of factors of the map; every other factor stays at Example 1's value."""
+
+
+def _grid(B: StudyBudget, cells, panel: str, runs: _Runs | None = None) -> list[dict]:
+    runs = runs or _Runs(range(B.seeds), B.horizon)
+    rows = []
+    for cell in cells:
+        row = run_cell(cell, B, runs)
+        row["panel"] = panel
+        row["cap_matters"] = cap_matters(row)
+        rows.append(row)
+    return rows
+
+
+def grid_p_context_accuracy(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
+    """P(U = 0) x the expert's accuracy (eq. (4), gap as Example 1 gives at that P(U))."""
+    cells = [Cell(p_context=p, accuracy=a) for p in P_CONTEXT for a in ACCURACY]
+    return _grid(B, cells, "p_context x accuracy", runs)
+
+
+def grid_records_scale(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
+    """The number of expert records N x the exploration scale."""
+    cells = [Cell(n_records=n, scale=s) for n in B.n_records for s in SCALES]
+    return _grid(B, cells, "n_records x scale", runs)
+
+
+def grid_tie_scale(B: StudyBudget, runs: _Runs | None = None, orders=("best=1",)) -> list[dict]:
+    """The tie rule x the exploration scale (x the arm order, for chapter 03's table)."""
+    cells = [Cell(tie=t, scale=s, order=o) for o in orders for t in TIE_RULES for s in SCALES]
+    return _grid(B, cells, "tie x scale", runs)
+
+
+def grid_gap_bound(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
+    """The gap E[r|do(1)] - E[r|do(0)] x the bound (eq. (3) or eq. (4))."""
+    cells = [Cell(gap=g, bound=b) for g in GAPS for b in BOUNDS]
+    return _grid(B, cells, "gap x bound", runs)
+
+
+def tie_rules(B: StudyBudget, scale: float = 144.0) -> dict[str, dict]:
+    """Algorithm 1 on Example 1 with each tie rule, and plain UCB: mean regret at T and the ratio.
+
+    The one experiment behind chapter 03's and the errata chapter's statements on ties.
+    :returns: ``{tie: row}`` for each rule (rows as :func:`run_cell`), plus ``"plain UCB"``
+        with its ``regret`` and the same seeds.
+    """
+    runs = _Runs(range(B.seeds), B.horizon)
+    out = {t: run_cell(Cell(tie=t, scale=scale), B, runs) for t in TIE_RULES}
+    out["plain UCB"] = {"regret_ucb": out["mean"]["regret_ucb"], "n": B.seeds, "horizon": B.horizon}
+    return out
+
+
+def cautious_driver(model: BanditModel, arm: int, share: float) -> BanditModel:
+    """The same world with a context-blind driver who plays ``arm`` with probability ``share``."""
+    if not 0 <= share <= 1:
+        raise ValueError(f"share={share!r} must lie in [0, 1]")
+    K = model.n_arms
+    row = np.full(K, (1 - share) / (K - 1))
+    row[arm] = share
+    return BanditModel(model.p_context, model.rewards, np.tile(row, (model.n_contexts, 1)))
+
+
+def prune_threshold(model: BanditModel, noise: float = NOISE) -> float:
+    """Derived: the share q above which intersected bounds prune the worse arm (exact data).
+
+    A context-blind driver who plays arm ``k`` with probability ``q`` gives eq. (3)
+    ``h_k = q E[r|do(k)] + (1 - q) V_u`` and ``l_k = q E[r|do(k)] + (1 - q) V_l``; with one
+    such driver per arm, line 1 removes the worse arm ``w`` when
+    ``q v_w + (1 - q) V_u < q v_b + (1 - q) V_l``, i.e. ``q > (V_u - V_l) / (V_u - V_l + v_b - v_w)``.
+    """
+    v_l, v_u = value_range(model, noise)
+    v = model.interventional_means()
+    return float((v_u - v_l) / (v_u - v_l + v.max() - v.min()))
+
+
+SHARES = (0.8, 0.9, 0.94, 0.95, 0.97, 0.99)
+
+
+def grid_intersected(B: StudyBudget, shares=SHARES, scale: float = 144.0,
+                     runs: _Runs | None = None) -> list[dict]:
+    """Intersected bounds: the expert's eq. (4) bounds with eq. (3) bounds of two cautious drivers.
+
+    Each driver ignores the context and plays one arm with probability ``share``; each of
+    the three datasets has ``B.records`` records per seed, from the world of Example 1, so
+    every bound is valid for the learner. Line 1 prunes when the share exceeds
+    :func:`prune_threshold`; below it, the driver of the worse arm still caps that arm.
+    """
+    runs = runs or _Runs(range(B.seeds), B.horizon)
+    base = Cell(scale=scale)
+    model = base.model()
+    truth = model.interventional_means()
+    best, sub = int(truth.argmax()), int(truth.argmin())
+    values, ucb = runs.values(model), runs.ucb(model, scale)
+    rows = []
+    for q in shares:
+        sources = [runs.bounds(model, B.records, "eq4")]
+        for j, arm in enumerate((best, sub)):
+            driver = cautious_driver(model, arm, q)
+            seeds = [DATA_SEED * (j + 2) + s for s in runs.seeds]
+            sources.append(data_bounds(driver, B.records, seeds, "eq3"))
+        lower = np.max([lo for lo, _ in sources], axis=0)
+        upper = np.min([hi for _, hi in sources], axis=0)
+        # sampled bounds are valid only up to sampling error: where the datasets disagree
+        # (an empty intersection), we pin the arm at the midpoint and count the run
+        disagree = lower > upper
+        mid = (lower + upper) / 2
+        lower, upper = np.where(disagree, mid, lower), np.where(disagree, mid, upper)
+        out = simulate(values, lower, upper, scale=scale, tie="mean")
+        alg = regret_of(model, out["arms"])
+        est, lo, hi = ratio_interval(alg, ucb, B.boot)
+        h = upper.mean(axis=0)
+        rows.append({**_factors(base, B), "panel": "intersected", "share": float(q),
+                     "gap": float(truth[1] - truth[0]), "best_arm": best,
+                     "estimate": est, "lo": lo, "hi": hi, "n": len(runs.seeds), "horizon": runs.horizon,
+                     "regret_alg1": float(alg.mean()), "regret_ucb": float(ucb.mean()),
+                     "h_best": float(h[best]), "h_sub": float(h[sub]), "value_best": float(truth[best]),
+                     "l_best": float(lower.mean(axis=0)[best]),
+                     "helps_until": float(np.median(windows(lower, upper, truth, scale,
+                                                            100 * runs.horizon)[0])),
+                     "pruned": float((~out["active"]).any(axis=1).mean()),
+                     "changed": float(out["changed"].mean()), "tied": float(out["tied"].mean()),
+                     "prune_threshold": prune_threshold(model),
+                     "disagree": float(disagree.any(axis=1).mean())})
+    return rows
+
+
+def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
+    """Every bandit grid of the study under ``profile``: ``{"bandit": rows, "intersected": rows}``.
+
+    ``bandit`` holds the four panels of :data:`PANELS` and chapter 03's tie x scale x arm
+    order table (panel ``"tie x scale x order"``).
+    """
+    B = budget(profile)
+    runs = _Runs(range(B.seeds), B.horizon)
+    rows = (grid_p_context_accuracy(B, runs) + grid_records_scale(B, runs) + grid_gap_bound(B, runs)
+            + grid_tie_scale(B, runs))
+    swapped = grid_tie_scale(B, runs, orders=("best=0",))
+    for r in swapped:
+        r["panel"] = "tie x scale x order"
+    return {"bandit": rows + swapped, "intersected": grid_intersected(B, runs=runs)}
+
+
+def to_json(result: dict, racing: list | None = None) -> dict:
+    """The study's JSON document: ``{"bandit": [...], "racing": [...]}`` (intersected cells in ``bandit``)."""
+    return {"bandit": list(result.get("bandit", [])) + list(result.get("intersected", [])),
+            "racing": list(racing or [])}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m companion study",
+                                description="When do the causal bounds help? (bandit map)")
+    p.add_argument("--profile", choices=PROFILES, default=None,
+                   help="budget profile (default: $COMPANION_PROFILE or full)")
+    p.add_argument("--json", metavar="PATH", default=None, help="write the map as JSON")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m companion study --profile ci --json F``: run the map, write the JSON."""
+    args = build_parser().parse_args(argv)
+    doc = to_json(bandit_map(current(args.profile)))
+    n = len(doc["bandit"])
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"study: {n} bandit cells written to {args.json}")
+    else:
+        print(f"study: {n} bandit cells (use --json PATH to save them)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
