@@ -12,6 +12,7 @@ parts:
       - file: notebooks/05_experts
       - file: notebooks/06_basis_policies
       - file: notebooks/07_transfer
+      - file: notebooks/08_when_bounds_help
   - caption: About this companion
     chapters:
       - file: notebooks/08_errata
