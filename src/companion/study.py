@@ -362,6 +362,24 @@ MATTERS = 0.1
 """a cap window "matters" when it lasts at least this share of the horizon T (our choice)"""
 
 
+def regret_curves(cell: Cell, B: StudyBudget) -> dict[str, np.ndarray]:
+    """Cumulative pseudo-regret per round of Algorithm 1 and plain UCB at one cell, shape ``(S, T)``.
+
+    The same runs as :func:`run_cell` (same episodes, records and tie draws per seed).
+    """
+    cell.check()
+    runs = _Runs(range(B.seeds), B.horizon)
+    model = cell.model()
+    value = model.interventional_means()
+    gaps = value.max() - value
+    lower, upper = runs.bounds(model, int(cell.n_records or B.records), cell.bound)
+    draws = tie_uniforms(B.horizon, runs.seeds) if cell.tie == "random" else None
+    alg = simulate(runs.values(model), lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
+    ucb = simulate(runs.values(model), scale=cell.scale)
+    return {"Algorithm 1": np.cumsum(gaps[alg["arms"]], axis=1),
+            "plain UCB": np.cumsum(gaps[ucb["arms"]], axis=1)}
+
+
 def cap_matters(row: dict) -> bool:
     """Derived from the bounds alone: can the caps help over a tenth of the horizon or more?
 
@@ -405,9 +423,10 @@ def grid_records_scale(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
     return _grid(B, cells, "n_records x scale", runs)
 
 
-def grid_tie_scale(B: StudyBudget, runs: _Runs | None = None, orders=("best=1",)) -> list[dict]:
+def grid_tie_scale(B: StudyBudget, runs: _Runs | None = None, orders=("best=1",),
+                   scales=SCALES) -> list[dict]:
     """The tie rule x the exploration scale (x the arm order, for chapter 03's table)."""
-    cells = [Cell(tie=t, scale=s, order=o) for o in orders for t in TIE_RULES for s in SCALES]
+    cells = [Cell(tie=t, scale=s, order=o) for o in orders for t in TIE_RULES for s in scales]
     return _grid(B, cells, "tie x scale", runs)
 
 
