@@ -290,7 +290,7 @@ def run_cell(cell: Cell, B: StudyBudget, runs: _Runs | None = None) -> dict:
     :returns: a JSON-ready row: the factors, the realised ``gap`` and ``best_arm``,
         ``estimate``/``lo``/``hi`` (regret ratio Alg. 1 / UCB with its 95% interval), ``n``
         (seeds), the mean caps, ``cap_binds_until`` (the cap of the best arm, from the
-        mean caps), ``changed`` (share of rounds in which the cap changed the choice),
+        mean caps), ``helps_until``/``hurts_until`` (:func:`windows`, cut at T, mean over runs), ``changed`` (share of rounds in which the cap changed the choice),
         ``tied`` (share decided by the tie rule), ``pruned`` (share of runs where line 1
         removed an arm) and the assumption of eq. (4).
     """
@@ -314,7 +314,9 @@ def run_cell(cell: Cell, B: StudyBudget, runs: _Runs | None = None) -> dict:
             "h_best": float(h[best]), "h_sub": float(h[sub]), "value_best": float(truth[best]),
             "cap_binds_until": cap_binds_until(float(h[best]), float(truth[best]), cell.scale,
                                                horizon=100 * runs.horizon),
-            "helps_until": float(np.median(helps)), "hurts_until": float(np.median(hurts)),
+            # windows as rounds within the horizon, averaged over the runs (N small: h varies by run)
+            "helps_until": float(np.minimum(helps, runs.horizon).mean()),
+            "hurts_until": float(np.minimum(hurts, runs.horizon).mean()),
             "changed": float(out["changed"].mean()), "tied": float(out["tied"].mean()),
             "last_change": float(np.mean([np.flatnonzero(c)[-1] + 1 if c.any() else 0
                                           for c in out["changed"]])),
@@ -383,7 +385,8 @@ def regret_curves(cell: Cell, B: StudyBudget) -> dict[str, np.ndarray]:
 def cap_matters(row: dict) -> bool:
     """Derived from the bounds alone: can the caps help over a tenth of the horizon or more?
 
-    True when the median run's ``helps_until`` (:func:`windows`) reaches ``MATTERS * T``.
+    True when ``helps_until`` (the help window of :func:`windows`, cut at T and averaged over
+    the runs) reaches ``MATTERS * T``.
     """
     return bool(row["helps_until"] >= MATTERS * row["horizon"])
 
@@ -514,8 +517,8 @@ def grid_intersected(B: StudyBudget, shares=SHARES, scale: float = 144.0,
                      "regret_alg1": float(alg.mean()), "regret_ucb": float(ucb.mean()),
                      "h_best": float(h[best]), "h_sub": float(h[sub]), "value_best": float(truth[best]),
                      "l_best": float(lower.mean(axis=0)[best]),
-                     "helps_until": float(np.median(windows(lower, upper, truth, scale,
-                                                            100 * runs.horizon)[0])),
+                     "helps_until": float(np.minimum(windows(lower, upper, truth, scale, 100 * runs.horizon)[0],
+                                                     runs.horizon).mean()),
                      "pruned": float((~out["active"]).any(axis=1).mean()),
                      "changed": float(out["changed"].mean()), "tied": float(out["tied"].mean()),
                      "prune_threshold": prune_threshold(model),
