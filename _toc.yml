@@ -15,6 +15,6 @@ parts:
       - file: notebooks/08_when_bounds_help
   - caption: About this companion
     chapters:
-      - file: notebooks/08_errata
-      - file: notebooks/09_reproduce
+      - file: notebooks/09_errata
+      - file: notebooks/10_reproduce
       - file: book/glossary

@@ -260,7 +260,8 @@ def _file_digest(path: str, mtime: float) -> str:
 
 
 def code_key(name: str, root: Path = _SRC) -> dict[str, str]:
-    """Module -> digest of its code, for ``name`` and every package module it imports.
+    """Module -> digest of its code, for ``name`` and every package module it imports
+    (this module, which only computes keys, excepted).
 
     Raises ``ValueError`` if the closure contains a presentation module: a cached stage
     whose result depended on a figure would be rebuilt by a recolouring.
@@ -272,6 +273,8 @@ def code_key(name: str, root: Path = _SRC) -> dict[str, str]:
                          "a cached stage may not import figures or book tables")
     out = {}
     for m in closure:
+        if m == __name__:   # the cache machinery computes keys, not results: its own edits rebuild nothing
+            continue
         path = _module_file(m, root)
         out[m] = _file_digest(str(path), path.stat().st_mtime)
     return out

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import artifacts
 from .bandit import BanditModel, example1
 from .bounds import causal_bounds
 from .profiles import PROFILES, current, select
@@ -530,9 +531,20 @@ def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
     """Every bandit grid of the study under ``profile``: ``{"bandit": rows, "intersected": rows}``.
 
     ``bandit`` holds the four panels of :data:`PANELS` and chapter 03's tie x scale x arm
-    order table (panel ``"tie x scale x order"``).
+    order table (panel ``"tie x scale x order"``). Cached: the key is the budget and the
+    code of this module and of what it imports.
     """
     B = budget(profile)
+    params = {"budget": asdict(B), "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        (folder / "map.json").write_text(json.dumps(_bandit_map(B)))
+
+    return artifacts.cached("study-bandit", params, build, lambda f: json.loads((f / "map.json").read_text()),
+                            verbose=False)
+
+
+def _bandit_map(B: StudyBudget) -> dict[str, list[dict]]:
     runs = _Runs(range(B.seeds), B.horizon)
     rows = (grid_p_context_accuracy(B, runs) + grid_records_scale(B, runs) + grid_gap_bound(B, runs)
             + grid_tie_scale(B, runs))
