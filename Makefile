@@ -24,16 +24,21 @@ $(STAMP): environment.lock pyproject.toml
 
 # jupyter-cache re-executes a chapter only when its own cells change; a chapter's output
 # also depends on the package, so a changed src/companion or lock re-executes every chapter
-# (the expensive stages stay cached in artifacts/ under their own keys).
+# (the expensive stages stay cached in artifacts/ under their own keys). Then the fresh
+# results are compared with results/reference-full.json (companion.reference): a result that
+# moved beyond its tolerance fails the build with the table of differences.
 book: $(STAMP)
 	@start=$$(date +%s); \
-	digest=$$(cat src/companion/*.py environment.lock | sha256sum | cut -c1-16); \
+	digest=$$(find src/companion -name '*.py' | sort | xargs cat environment.lock | sha256sum | cut -c1-16); \
 	if [ -f _build/.src-digest ] && [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
 	  echo "make book: src/companion or environment.lock changed since the last build: every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
-	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
+	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
+	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full || { \
+	  echo "make book: results moved beyond tolerance of results/reference-full.json (table above);"; \
+	  echo "  if the change is deliberate: $(PY) -m companion check --profile full --update, and commit the file"; exit 1; }
 
 # One PDF of the whole book, offline: the single-page HTML of the same executed notebooks
 # (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with

@@ -8,8 +8,16 @@ Liu et al. (2021).
 
 from __future__ import annotations
 
+import inspect
+import sys
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
+
+from . import (artifacts, bandit, basis, bounds, claims, cli, drivers, errata, experts, finetune,  # noqa: F401
+               oracle, paper, plotting, profiles, racing, reference, replay, results, rollout, search, study,
+               table2, tables, transfer, ucb)
 
 from .bandit import example1
 from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
@@ -63,3 +71,50 @@ def results_table(table2=None, transfer_result=None):
         transfer_result = run_experiment(sensitivity_study=False)
     rows = example1_rows() + table2_rows(table2) + claim_rows(transfer_result)
     return pd.DataFrame(rows).set_index(["result", "quantity"])
+
+
+LAYOUT = {
+    # module: (layer, paper, chapter)
+    "bandit": ("idea", "Example 1, Table 1", "01_bandit_example"),
+    "bounds": ("idea", "Theorem 1, eqs. (3)-(4)", "02_causal_bounds"),
+    "ucb": ("idea", "Algorithm 1, lines 1-8", "03_causal_ucb"),
+    "racing": ("idea", "Sec. 4, Fig. 2a", "04_racing"),
+    "drivers": ("idea", "Sec. 4 (calibration)", "04_racing"),
+    "experts": ("idea", "Sec. 2.2, Sec. 4", "05_experts"),
+    "basis": ("idea", "Sec. 3.1", "06_basis_policies"),
+    "table2": ("idea", "Table 2", "06_basis_policies"),
+    "finetune": ("idea", "Algorithm 1, line 6", "07_transfer"),
+    "transfer": ("idea", "Algorithm 1, Fig. 2b", "07_transfer"),
+    "oracle": ("idea", "Problem 1 (pi*)", "07_transfer"),
+    "search": ("idea", "Algorithm 1, line 6", "07_transfer"),
+    "replay": ("idea", "Algorithm 1 (frozen arms)", "07_transfer"),
+    "claims": ("idea", "Fig. 2b's claims", "07_transfer"),
+    "results": ("idea", "Fig. 2b", "07_transfer"),
+    "study": ("idea", "beyond the paper", "08_when_bounds_help"),
+    "errata": ("idea", "Algorithm 1, Theorem 1 as printed", "09_errata"),
+    "paper": ("idea", "the printed numbers", "10_reproduce"),
+    "rollout": ("pipeline", "Sec. 2.2 (the return V)", "05_experts"),
+    "artifacts": ("pipeline", "-", "10_reproduce"),
+    "profiles": ("pipeline", "-", "10_reproduce"),
+    "cli": ("presentation", "-", "10_reproduce"),
+    "tables": ("presentation", "-", "every chapter"),
+    "plotting": ("presentation", "-", "every chapter"),
+    "reproduction": ("presentation", "-", "10_reproduce"),
+    "reference": ("presentation", "-", "10_reproduce"),
+}
+"""Module -> (layer, what of the paper it holds, the chapter that shows it)."""
+
+
+def where_things_are() -> pd.DataFrame:
+    """One row per module of the package: its layer, its one job (its docstring's first
+    line), the part of the paper it holds, its chapter and its length in lines."""
+    rows = []
+    for name, (layer, paper, chapter) in LAYOUT.items():
+        module = sys.modules[f"companion.{name}"]
+        doc = (inspect.getdoc(module) or "").split("\n")[0]
+        path = Path(module.__file__)
+        files = sorted(path.parent.glob("*.py")) if path.name == "__init__.py" else [path]
+        lines = sum(len(f.read_text().splitlines()) for f in files)
+        rows.append({"module": f"companion.{name}", "layer": layer, "its one job": doc, "paper": paper,
+                     "chapter": chapter, "lines": lines})
+    return pd.DataFrame(rows).set_index("module")

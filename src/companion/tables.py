@@ -89,3 +89,53 @@ def compact(table, digits: int = 3):
         else:
             out[col] = [f"{v:.{digits}f}" for v in table[col]]
     return pd.DataFrame(out, index=table.index)
+
+
+METHOD_LABELS = {"causal_ucb": "Algorithm 1", "ucb": "UCB without bounds", "direct_imitation": "direct imitation"}
+"""How the book names the three methods of Fig. 2b."""
+
+_TRANSFER_COLUMNS = {"final return": "final value", "cumulative regret": "regret vs the oracle",
+                     "share on worse arm": "share of episodes on a worse arm",
+                     "episodes to best-basis level": "episodes to the best basis policy's level",
+                     "episodes to halfway": "episodes to halfway to the oracle",
+                     "episodes to settle": "episodes to settle", "spread": "spread across trials"}
+
+
+def _sig(x: float, digits: int = 3) -> str:
+    return "" if not np.isfinite(x) else f"{x:.{digits}g}"
+
+
+def transfer_frame(table: pd.DataFrame, censor_at: float | None = None) -> pd.DataFrame:
+    """``TransferResult.table()`` for reading: human labels, "mean [95% interval]" with three
+    significant figures; an episode count whose interval reaches ``censor_at`` (the count
+    given to a curve that never gets there, E + M) is marked as censored."""
+    out = {}
+    for col, label in _TRANSFER_COLUMNS.items():
+        if col not in table.columns:
+            continue
+        cells = []
+        for m in table.index:
+            v = table.loc[m, col]
+            lo, hi = table.loc[m].get(f"{col} lo", np.nan), table.loc[m].get(f"{col} hi", np.nan)
+            if not np.isfinite(v):
+                cells.append("")
+            elif censor_at is not None and col.startswith("episodes") and np.isclose(v, censor_at):
+                cells.append(f"never (counted as {v:.0f})")
+            else:
+                text = f"{_sig(v)} [{_sig(lo)}, {_sig(hi)}]" if np.isfinite(lo) else _sig(v)
+                if censor_at is not None and col.startswith("episodes") and hi >= censor_at:
+                    text += " (some trials never)"
+                cells.append(text)
+        out[label] = cells
+    return pd.DataFrame(out, index=[METHOD_LABELS.get(m, m) for m in table.index])
+
+
+def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    """``table2.range_comparison`` for reading: three significant figures, a yes/no column."""
+    out = frame.copy()
+    for col in out.columns:
+        if out[col].dtype == bool or col == "bounds hold":
+            out[col] = np.where(out[col].astype(bool), "yes", "no")
+        else:
+            out[col] = [_sig(float(v)) for v in out[col]]
+    return out
