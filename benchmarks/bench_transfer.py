@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"profile {args.profile}: {budget.trials} trials x {len(transfer.METHODS)} methods x "
           f"{budget.episodes} episodes, --jobs {args.jobs}")
     print(f"  upstream (experts, basis, Table 2) load/build: {t_upstream:8.1f} s")
-    print(f"  oracle (2 candidates x {budget.oracle_steps} PPO steps) load/build: {t_oracle:8.1f} s "
+    print(f"  oracle (2 candidates x {select(oracle.BUDGETS, args.profile).steps} PPO steps) load/build: {t_oracle:8.1f} s "
           f"(its build took {oracle_build:.1f} s; value {oracle_value:.3f})")
     print(f"  start values and return pools:               {t_ref:8.1f} s")
     print(f"  trials:                                      {t_trials:8.1f} s")

@@ -1,0 +1,83 @@
+"""The reference check: a moved result or a changed verdict fails, with its row named."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from companion import errata, reference, replay, tables
+from companion.bandit import example1
+from standins import stand_in_setup, synthetic_result
+
+
+def _doc():
+    return {"profile": "ci", "trials": 4, "episodes": 40,
+            "table2": {"mu_0": {"E[V|mu_k]": 0.5, "l_k": -2.0}, "mu_1": {"E[V|mu_k]": 0.25, "l_k": -5.0}},
+            "oracle_value": 0.3, "basis_values": [-0.1, 0.2],
+            "transfer": {"causal_ucb: final return": {"value": 0.2, "half_width": 0.02}},
+            "claims": {"beats direct imitation": {"estimate": 0.25, "lo": 0.2, "hi": 0.3, "verdict": "holds"}}}
+
+
+def test_identical_results_pass():
+    diff = reference.compare(_doc(), _doc())
+    assert diff["ok"].all() and len(diff) >= 10
+
+
+def test_a_moved_value_fails_and_is_named():
+    fresh = copy.deepcopy(_doc())
+    fresh["table2"]["mu_0"]["E[V|mu_k]"] += 0.031          # beyond the 0.03 tolerance
+    fresh["transfer"]["causal_ucb: final return"]["value"] += 0.01   # within its half-width
+    diff = reference.compare(fresh, _doc())
+    assert list(diff.index[~diff["ok"]]) == ["Table 2 mu_0 E[V|mu_k]"]
+
+
+def test_a_changed_verdict_fails():
+    fresh = copy.deepcopy(_doc())
+    fresh["claims"]["beats direct imitation"]["verdict"] = "not established"
+    diff = reference.compare(fresh, _doc())
+    assert not diff.loc["claim 'beats direct imitation': verdict", "ok"]
+
+
+def test_collect_reads_a_result():
+    res = synthetic_result()
+
+    class T:   # the Table2 fields collect reads
+        p, empirical_mean, true_value, expert_value = (np.array([0.7, 0.3]), np.array([0.5, 0.25]),
+                                                       np.array([-0.1, 0.2]), np.array([-0.12, 0.22]))
+        lower, upper, upper2 = np.array([-2.0, -5.0]), np.array([0.4, 0.4]), np.array([0.6, 0.8])
+
+    doc = reference.collect(T, res)
+    assert set(doc["claims"]) == {c.name for c in res.claim_list()}
+    assert reference.compare(doc, doc)["ok"].all()
+
+
+def test_errata_assumption_as_printed_is_not_enough():
+    sloppy = example1(accuracy=0.6)
+    assert errata.assumption_as_printed(sloppy, 1) and not errata.assumption_needed(sloppy, 1)
+    _, h = sloppy.causal_bounds(0.0, 12.0, expert_optimal=True)
+    assert sloppy.interventional_means()[1] > h[1]          # and the bound fails
+    assert errata.assumption_needed(example1(), 0) and errata.assumption_needed(example1(), 1)
+
+
+def test_line7_as_printed_biases_the_estimate():
+    model = example1()
+    ours = np.abs(errata.line7_estimates(model, 400, range(3), 1.0, scale=144.0, mean_rule="running")).max()
+    printed = np.abs(errata.line7_estimates(model, 400, range(3), 1.0, scale=144.0, mean_rule="paper")).max()
+    assert printed > ours
+
+
+def test_deferred_replay_on_stand_in_pools():
+    setup = stand_in_setup(episodes=20)
+    pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
+    d = replay.deferred(setup, pools, trials=6, best_arm=1, episodes=100, window=10)
+    assert d["causal_ucb"]["window_share"].shape == (6, 10) and d["ucb"]["cumulative"].shape == (6, 100)
+    assert {c.name for c in d["claims"]} == {f"{w} than ucb, {n} episodes" for n in (20, 100)
+                                              for w in ("fewer episodes on the worse arm", "less regret")}
+
+
+def test_transfer_frame_marks_censored_counts():
+    res = synthetic_result()
+    frame = tables.transfer_frame(res.table(), res.episodes + 10)
+    assert list(frame.index) == ["Algorithm 1", "UCB without bounds", "direct imitation"]
+    assert frame.loc["direct imitation", "episodes to the best basis policy's level"].startswith("never")
