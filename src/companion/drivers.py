@@ -64,85 +64,51 @@ class RacingBudget:
 BUDGETS = {"ci": RacingBudget(episodes=20), "full": RacingBudget(episodes=200)}
 
 
-# ---------------------------------------------------------------- references that read the track
-def _steer(obs: np.ndarray, balance: float) -> int | None:
-    """Turn towards the side whose ray sees more room, if the side rays differ by more than
-    ``balance`` (3 clockwise, 4 counter-clockwise); None to go straight."""
-    left, right = obs[7], obs[9]
-    if abs(left - right) > balance:
-        return 4 if left > right else 3
-    return None
-
-
-def _speed(v: float, goal: float) -> int:
-    """Brake above ``goal``, accelerate while one more step stays within it, else keep speed."""
-    if v > goal + 1e-9:
-        return 2
-    return 1 if v + DV_UP <= goal + 1e-9 else 0
-
-
-def _road_clear(obs: np.ndarray, balance: float) -> bool:
-    """No curve in sight: the ahead ray sees no wall and the side rays are balanced."""
-    return bool(obs[8] >= 1.0 and abs(obs[7] - obs[9]) <= balance)
-
-
-def sensor_driver(v_open: float = 1.25, v_curve: float = 1.0, balance: float = 0.04,
-                  final_heading: float = 1.2) -> Callable[[np.ndarray], int]:
-    """A memoryless driver that reads the track from the current observation alone.
-
-    While the road looks clear it holds ``v_open`` (a speed from which it can still brake
-    to ``v_curve`` between seeing a curve and entering it), else ``v_curve``, steering like
-    :func:`wall_follower`. A heading beyond ``final_heading`` rad from the start direction
-    happens only on the curved track, and there only after its first curve; with the
-    road clear ahead it is the final straight, where the driver sprints to ``V_MAX``.
-    Nothing in the observation tells the straight track from the curved track's first
-    corridor, so on the straight track it never goes faster than ``v_open``.
-    """
-    def drive(obs: np.ndarray) -> int:
-        clear = _road_clear(obs, balance)
-        goal = (V_MAX if abs(obs[0]) > final_heading else v_open) if clear else v_curve
-        turn = _steer(obs, balance)
-        if obs[1] > goal + 1e-9 or turn is None:
-            return _speed(float(obs[1]), goal)
-        return turn
-    return drive
-
-
+# ---------------------------------------------------------------- a driver that remembers
 class MemoryDriver:
     """A driver with memory: it sprints once it knows the track is straight.
 
-    Until it has driven ``d_switch`` track units it drives like :func:`sensor_driver`
-    at ``v_start``. The curved track's first curve shows in the ahead ray before that
-    distance, so if the road is still clear there, the track is the straight one: from
-    then on the driver holds the start heading at ``V_MAX`` (as :func:`straight_driver`).
-    Once it has seen a curve (the ahead ray hit a wall, or the heading turned past
-    ``final_heading / 2``) it drives carefully for the rest of the episode, like
-    :func:`sensor_driver` with ``v_open = v_curve``, and sprints on the final straight.
+    Until it has driven ``d_switch`` track units it drives like :func:`wall_follower`
+    with ``v_open = v_start``. The curved track's first curve shows in the ahead ray
+    before that distance, so if no curve has shown by then, the track is the straight
+    one: from then on the driver holds the start heading at ``V_MAX`` (as
+    :func:`straight_driver`). Once it has seen a curve (the ahead ray hit a wall, or the
+    heading turned past ``turned`` rad) it drives like :func:`wall_follower` at
+    ``v_curve`` for the rest of the episode, except on the curved track's final straight,
+    which it recognises by counting the curves behind it (the heading turned right, left,
+    right: three changes of its quarter-turn band), where it sprints.
 
-    Its memory (distance driven, curve seen) is reset by the first observation of an
-    episode, the only one whose last-action entries are all zero, so one instance can
-    drive many episodes in a row; the decision at each step uses only what the driver
-    has observed so far in the episode, never U.
+    Its memory (distance driven, curve seen, curves behind) is reset by the first
+    observation of an episode, the only one whose last-action entries are all zero, so
+    one instance can drive many episodes in a row. Each decision uses only what the
+    driver has observed so far in the episode, never U.
     """
 
     def __init__(self, v_start: float = 1.25, v_curve: float = 1.0, d_switch: float = 17.0,
-                 balance: float = 0.04, final_heading: float = 1.2):
+                 balance: float = 0.08, turned: float = 0.6):
         if not 0 < v_curve <= V_MAX or not 0 < v_start <= V_MAX:
             raise ValueError(f"v_start={v_start} and v_curve={v_curve} must be in (0, V_MAX={V_MAX}]")
         if d_switch <= 0:
             raise ValueError(f"d_switch={d_switch} must be > 0")
-        self.v_start, self.v_curve, self.d_switch = v_start, v_curve, d_switch
-        self.balance, self.final_heading = balance, final_heading
-        self._careful = sensor_driver(v_curve, v_curve, balance, final_heading)
-        self._start = sensor_driver(v_start, v_curve, balance, final_heading)
-        self.distance, self.curve_seen = 0.0, False
+        if not 0 < turned < np.pi / 2:
+            raise ValueError(f"turned={turned} must be in (0, pi/2)")
+        self.d_switch, self.turned = d_switch, turned
+        self._start = wall_follower(v_curve, balance, v_open=v_start)
+        self._careful = wall_follower(v_curve, balance)
+        self._final = wall_follower(v_curve, balance, v_open=V_MAX)
+        self.distance, self.curve_seen, self.band, self.curves = 0.0, False, 0, 0
 
     def __call__(self, obs: np.ndarray) -> int:
         if not np.any(obs[2:7]):           # the first observation of an episode
-            self.distance, self.curve_seen = 0.0, False
+            self.distance, self.curve_seen, self.band, self.curves = 0.0, False, 0, 0
         self.distance += float(obs[1])    # the car moves v units per step
-        if obs[8] < 1.0 or abs(obs[0]) > self.final_heading / 2:
+        band = int(np.round(obs[0] / (np.pi / 2)))
+        if band != self.band and abs(obs[0] - band * np.pi / 2) < np.pi / 2 - self.turned:
+            self.band, self.curves = band, self.curves + 1   # a curve is behind us
+        if obs[8] < 1.0 or abs(obs[0] - self.band * np.pi / 2) > self.turned:
             self.curve_seen = True
+        if self.curves >= 3:
+            return self._final(obs)
         if self.curve_seen:
             return self._careful(obs)
         if self.distance < self.d_switch:

@@ -1,0 +1,294 @@
+"""The racing map: the transfer experiment as P(U = 0) varies, the experts fixed.
+
+The paper (Liu et al., 2021, Sec. 4) draws the straight track with P(U = 0) = 0.7. Here
+the trained experts stay as they are and everything downstream of them is redone at
+each P(U = 0) in :data:`P_GRID`: the expert dataset tau_D (the same episodes where the
+context is unchanged: the contexts come from one set of uniforms, thresholded at p), the
+clustering and the basis policies mu_k, the Table 2 analogue (P(mu_k), E[V | mu_k],
+Theorem 1's bounds, E[V | do(mu_k)]), and Algorithm 1 against plain UCB on frozen arms
+(:mod:`companion.replay`) with paired 95% intervals.
+
+At the paper's value (``racing.P_STRAIGHT``) every stage *is* the default one (the same
+cache keys), so the map's 0.7 column is the book's headline setting. The stages in this
+module only add keys for the other values; the modules they build on are unchanged.
+
+The trap of Table 2: the arm whose records look best, argmax_k E[V | mu_k], is not the
+arm that is best when run without its context, argmax_k E[V | do(mu_k)] (the expert's
+straight-track records are fast because the expert knew the track was straight).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from . import artifacts, basis, experts, profiles, racing, transfer
+from .bounds import causal_bounds, empirical_summary
+from .claims import mean_ci
+from .replay import replay
+from .rollout import Evaluator, simulate
+
+P_GRID = (0.5, 0.6, 0.7, 0.8, 0.9)
+"""the values of P(U = 0) on the map"""
+ENV_ID = racing.ENV_ID
+TABLE_SEED = 30_000
+"""first seed of the forced-context episodes that give E[V | do(mu_k)] on the map"""
+
+
+def check_p(p: float) -> float:
+    """``p`` as a float if it is a probability strictly between 0 and 1, else ``ValueError``."""
+    if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
+        raise ValueError(f"p_straight={p!r} must be a probability in (0, 1): both tracks must occur")
+    return float(p)
+
+
+def is_default(p: float) -> bool:
+    """Whether ``p`` is the paper's P(U = 0), whose stages are the book's default ones."""
+    return abs(check_p(p) - racing.P_STRAIGHT) < 1e-12
+
+
+@dataclass(frozen=True)
+class RacingAt:
+    """A picklable environment factory with P(U = 0) = ``p_straight`` (its repr keys a trial)."""
+
+    p_straight: float
+
+    def __call__(self):
+        return racing.make(self.p_straight)
+
+
+def _budgets(profile: str | None):
+    name = profiles.current(profile)
+    return (name, profiles.select(experts.BUDGETS, name), profiles.select(basis.BUDGETS, name),
+            profiles.select(transfer.BUDGETS, name))
+
+
+# ---------------------------------------------------------------- tau_D at P(U = 0) = p
+def dataset_params(p: float, eb: experts.ExpertBudget) -> dict:
+    """The key of tau_D at ``p``: the default dataset's key, plus ``p`` when it differs."""
+    params = experts.dataset_params(eb, ENV_ID)
+    return params if is_default(p) else {**params, "p_straight": check_p(p), "code": artifacts.code_key(__name__)}
+
+
+def _build_dataset(p: float, eb: experts.ExpertBudget):
+    def build(folder: Path) -> None:
+        models = experts.load_experts(budget=eb)
+        # the default dataset's uniforms, thresholded at p: U_i = 0 iff u_i < p
+        hidden = (np.random.default_rng([eb.seed, 7]).random(eb.n_episodes) >= p).astype(np.int64)
+        episodes: list = [None] * eb.n_episodes
+        for u in (0, 1):
+            ids = np.flatnonzero(hidden == u)
+            ro = simulate(models[u].policy, ENV_ID, seed=eb.seed + 1, context=u, keep=True, episode_ids=ids)
+            for k, i in enumerate(ids):
+                episodes[i] = (ro.observations[k][:-1], ro.actions[k], ro.rewards[k], ro.returns[k])
+        obs, act, rew, ret = zip(*episodes)
+        np.savez(folder / "dataset.npz", observations=np.concatenate(obs), actions=np.concatenate(act),
+                 rewards=np.concatenate(rew), offsets=np.cumsum([0] + [len(a) for a in act]),
+                 returns=np.array(ret), gamma=racing.GAMMA)
+        np.save(folder / "hidden_contexts.npy", hidden)
+    return build
+
+
+def _read_dataset(folder: Path) -> tuple[experts.ExpertDataset, np.ndarray]:
+    with np.load(folder / "dataset.npz") as z:
+        cut = z["offsets"][1:-1]
+        split = [tuple(np.split(z[k], cut)) for k in ("observations", "actions", "rewards")]
+        data = experts.ExpertDataset(*split, returns=z["returns"].copy(), gamma=float(z["gamma"]))
+    return data, np.load(folder / "hidden_contexts.npy")
+
+
+def load_dataset_at(p: float, profile: str | None = None) -> tuple[experts.ExpertDataset, np.ndarray]:
+    """tau_D re-drawn at P(U = 0) = ``p`` and, for diagnostics only, its hidden contexts."""
+    _, eb, _, _ = _budgets(profile)
+    if is_default(p):
+        return experts.load_dataset(budget=eb), experts.load_hidden_contexts(budget=eb)
+    return artifacts.cached("dataset-p", dataset_params(p, eb), _build_dataset(check_p(p), eb), _read_dataset,
+                            verbose=False)
+
+
+# ---------------------------------------------------------------- basis policies at p
+def basis_params(p: float, eb, bb) -> dict:
+    """The key of the basis stage at ``p`` (the default key at the paper's P(U = 0))."""
+    if is_default(p):
+        return basis.basis_params(eb, bb, ENV_ID)
+    return {"dataset": dataset_params(p, eb), "basis": asdict(bb), "policy": experts.POLICY_KWARGS,
+            "code": artifacts.code_key(__name__)}
+
+
+def _build_basis(p: float, profile: str, bb: basis.BasisBudget):
+    def build(folder: Path) -> None:
+        data, _ = load_dataset_at(p, profile)
+        c = basis.cluster_trajectories(data, bb.seed)   # Sec. 3.1, as at the default P(U)
+        groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
+        report = {"k": c.k, "n_components": c.n_components, "silhouette": c.silhouette, "accuracy": {}}
+        clones = {}
+        for j, (name, ids) in enumerate(zip(basis._names(c.k), groups)):
+            policy, acc_test, acc_train = basis.behaviour_clone(data, ids, bb.bc_epochs, bb.seed + j, ENV_ID,
+                                                                bb.held_out)
+            torch.save(policy.state_dict(), folder / f"{name}.pt")
+            report["accuracy"][name], clones[name] = [acc_test, acc_train], policy
+        report["track_returns"] = experts.track_returns(clones, bb.track_episodes, bb.seed + 50)
+        np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
+                 returns=data.returns, gamma=data.gamma)
+        (folder / "report.json").write_text(json.dumps(report, indent=1))
+    return build
+
+
+def load_basis_at(p: float, profile: str | None = None) -> basis.Basis:
+    """The basis policies cloned from tau_D at P(U = 0) = ``p`` (cached)."""
+    name, eb, bb, _ = _budgets(profile)
+    if is_default(p):
+        return basis.load_basis(name)
+    return artifacts.cached("basis-p", basis_params(p, eb, bb), _build_basis(check_p(p), name, bb),
+                            basis._load_basis(ENV_ID), verbose=False)
+
+
+# ---------------------------------------------------------------- Table 2 at p
+def _by_context(policy, n: int, seed: int) -> np.ndarray:
+    """Returns of ``policy`` in ``n`` forced episodes per context, shape (2, n)."""
+    return Evaluator((0.5, 0.5), n, racing.GAMMA, seed=seed).returns(policy)
+
+
+def expert_values(profile: str | None = None) -> np.ndarray:
+    """(2, 2): mean return of the expert for context u (row) on track u' (column), U
+    forced; the same at every P(U), so computed once (cached)."""
+    name, eb, bb, _ = _budgets(profile)
+    n = bb.n_eval_episodes // 2
+    params = {"experts": experts.dataset_params(eb, ENV_ID)["experts"], "n": n, "seed": TABLE_SEED,
+              "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        models = experts.load_experts(budget=eb)
+        np.save(folder / "values.npy", np.array([_by_context(models[u].policy, n, TABLE_SEED).mean(axis=1)
+                                                 for u in (0, 1)]))
+    return artifacts.cached("racemap-experts", params, build, lambda f: np.load(f / "values.npy"), verbose=False)
+
+
+def table_at(p: float, profile: str | None = None) -> dict:
+    """The Table 2 analogue at P(U = 0) = ``p`` as a JSON-ready dict (cached).
+
+    Arrays per arm k: ``p_arm`` P(mu_k), ``empirical_mean`` E[V | mu_k], ``lower`` l_k,
+    ``upper`` h_k of eq. (4) (= E[V] for every arm), ``upper_eq3`` h_k of eq. (3),
+    ``value_by_context`` (K, 2) of the clone mu_k with U forced, ``true_value`` its mixed
+    value at ``p`` with ``true_value_se`` (stratified), ``majority_context`` and
+    ``purity`` (diagnostics that read the hidden U), ``expert_value`` the expert of the
+    arm's majority context run without its context. Scalars: ``k``, ``greedy_arm``
+    argmax E[V | mu_k], ``best_arm`` argmax E[V | do(mu_k)], ``expert_best_arm`` the same
+    in the paper's reading, ``trap`` (the greedy arm is not the best clone) and
+    ``expert_trap`` (the same for the experts), ``h`` the common cap.
+    """
+    p = check_p(p)
+    name, eb, bb, _ = _budgets(profile)
+    n = bb.n_eval_episodes // 2
+    params = {"basis": basis_params(p, eb, bb), "p_straight": p, "n": n, "seed": TABLE_SEED,
+              "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        b = load_basis_at(p, name)
+        _, hidden = load_dataset_at(p, name)
+        share, mean = empirical_summary(b.labels, b.returns, b.k)
+        lower, upper = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, b.k, expert_optimal=True)
+        _, upper3 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, b.k, expert_optimal=False)
+        w = np.array([p, 1.0 - p])
+        runs = [_by_context(pol, n, TABLE_SEED + 1000 * (j + 1)) for j, pol in enumerate(b.policies)]
+        by_u = np.array([r.mean(axis=1) for r in runs])
+        se = np.array([np.sqrt(np.sum(w ** 2 * r.var(axis=1, ddof=1) / n)) for r in runs])
+        majority = np.array([np.bincount(hidden[b.labels == j], minlength=2).argmax() for j in range(b.k)])
+        purity = np.array([np.mean(hidden[b.labels == j] == majority[j]) for j in range(b.k)])
+        ev = expert_values(name) @ w
+        out = {"p_straight": p, "k": b.k, "p_arm": share, "empirical_mean": mean, "lower": lower, "upper": upper,
+               "upper_eq3": upper3, "value_by_context": by_u, "true_value": by_u @ w, "true_value_se": se,
+               "majority_context": majority, "purity": purity, "expert_value": ev[majority],
+               "h": float(upper[0]), "n_eval_per_context": n, "n_records": len(b.labels)}
+        out["greedy_arm"], out["best_arm"] = int(np.argmax(mean)), int(np.argmax(out["true_value"]))
+        out["expert_best_arm"] = int(np.argmax(out["expert_value"]))
+        out["trap"] = out["greedy_arm"] != out["best_arm"]
+        out["expert_trap"] = out["greedy_arm"] != out["expert_best_arm"]
+        (folder / "table.json").write_text(json.dumps(_jsonable(out), indent=1))
+
+    return artifacts.cached("racemap-table", params, build, lambda f: json.loads((f / "table.json").read_text()),
+                            verbose=False)
+
+
+def _jsonable(d: dict) -> dict:
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v.item() if isinstance(v, np.generic) else v)
+            for k, v in d.items()}
+
+
+# ---------------------------------------------------------------- the bandit on frozen arms at p
+def racing_setup_at(p: float, profile: str | None = None, **overrides) -> transfer.Setup:
+    """The transfer experiment's :class:`~companion.transfer.Setup` at P(U = 0) = ``p``:
+    the basis policies and the eq. (4) bounds of that P(U), the episodes' contexts drawn
+    with it. At the paper's value it is ``transfer.racing_setup`` itself (the headline run)."""
+    name, _, _, tb = _budgets(profile)
+    if is_default(p):
+        return transfer.racing_setup(name, **overrides)
+    b, t = load_basis_at(p, name), table_at(p, name)
+    return transfer.Setup(policies=tuple(pol.state_dict() for pol in b.policies),
+                          direct_imitation=b.direct_imitation.state_dict(), policy_kwargs=dict(b.policy_kwargs),
+                          lower=tuple(map(float, t["lower"])), upper=tuple(map(float, t["upper"])),
+                          gamma=float(b.gamma), episodes=tb.episodes, eval_every=tb.eval_every,
+                          eval_per_context=tb.eval_per_context, p_context=(check_p(p), 1.0 - p),
+                          make_env=RacingAt(p), env_key=artifacts.env_fingerprint(ENV_ID), **overrides)
+
+
+def replay_at(p: float, profile: str | None = None, trials: int | None = None) -> dict:
+    """Algorithm 1 against plain UCB on the frozen arms at ``p``: per-trial worse-arm
+    shares and regrets against the best frozen arm, and their paired differences."""
+    name, _, _, tb = _budgets(profile)
+    setup = racing_setup_at(p, name)
+    pools = transfer.reference(setup, tb.pool_per_context)["pools"]
+    trials = tb.sensitivity_trials if trials is None else int(trials)
+    values = pools.mean(axis=2) @ np.asarray(setup.p_context)   # frozen arm k's mixed value
+    best = int(np.argmax(values))
+    runs = replay(setup, pools, trials)
+    share = {m: (r["arms"] != best).mean(axis=1) for m, r in runs.items()}
+    regret = {m: (values[best] - r["returns"]).sum(axis=1) for m, r in runs.items()}
+    return {"best_arm": best, "values": values, "trials": trials, "episodes": setup.episodes,
+            "share": share, "regret": regret,
+            "share_diff": share["causal_ucb"] - share["ucb"], "regret_diff": regret["causal_ucb"] - regret["ucb"]}
+
+
+def online_at(p: float, profile: str | None = None, trials: int | None = None, jobs: int | None = None,
+              progress: bool = False) -> dict:
+    """The full online pipeline (PPO fine-tuning on line 6) at P(U = 0) = ``p``: the
+    transfer trials of :func:`companion.transfer.run_trials` (cached one per trial), and
+    per trial the worse-arm share of Algorithm 1 less that of plain UCB (the best arm is
+    the best frozen arm at the start) and the final evaluations of each method."""
+    name, _, _, tb = _budgets(profile)
+    setup = racing_setup_at(p, name)
+    ref = transfer.reference(setup, tb.pool_per_context)
+    best = int(np.argmax(ref["basis_values"]))
+    runs = transfer.run_trials(setup, tb.trials if trials is None else trials, jobs, progress=progress)
+    share = {m: np.array([(r[m]["arms"] != best).mean() for r in runs]) for m in ("causal_ucb", "ucb")}
+    final = {m: np.array([r[m]["evals"][-1] for r in runs]) for m in transfer.METHODS}
+    return {"best_arm": best, "basis_values": ref["basis_values"], "share": share, "final": final,
+            "share_diff": share["causal_ucb"] - share["ucb"], "trials": len(runs)}
+
+
+# ---------------------------------------------------------------- the map
+MEASURES = {"worse_share": ("share_diff", "share of episodes on a worse arm, Alg. 1 - UCB"),
+            "regret": ("regret_diff", "regret against the best frozen arm, Alg. 1 - UCB")}
+"""measure -> (key in :func:`replay_at`, meaning); a negative estimate is a gain of Alg. 1"""
+TABLE_FIELDS = ("k", "h", "greedy_arm", "best_arm", "expert_best_arm", "trap", "expert_trap", "p_arm",
+                "empirical_mean", "lower", "upper", "upper_eq3", "true_value", "true_value_se",
+                "expert_value", "majority_context", "purity")
+
+
+def racing_map(profile: str | None = None, p_grid=P_GRID) -> list[dict]:
+    """The racing cells of the study's JSON: per P(U = 0) and measure, the paired
+    difference Alg. 1 - UCB on frozen arms (``estimate`` with its 95% t interval ``lo``,
+    ``hi`` over ``n`` trials) beside that P(U)'s Table 2 numbers."""
+    cells = []
+    for p in p_grid:
+        t, r = table_at(p, profile), replay_at(p, profile)
+        for measure, (key, meaning) in MEASURES.items():
+            m, lo, hi = mean_ci(r[key])
+            cells.append({"p_context": float(p), "measure": measure, "meaning": meaning, "estimate": m,
+                          "lo": lo, "hi": hi, "n": int(r["trials"]), "episodes": int(r["episodes"]),
+                          "replay_best_arm": r["best_arm"], **{f: t[f] for f in TABLE_FIELDS}})
+    return cells
