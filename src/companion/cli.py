@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import basis, experts, oracle, profiles, reference, results, study, table2
+from . import basis, experts, oracle, profiles, racemap, reference, results, study, table2
 from .plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
 
 
@@ -101,7 +101,7 @@ def cmd_transfer(args) -> int:
 
 
 def cmd_study(args) -> int:
-    doc = study.to_json(study.bandit_map(args.profile))
+    doc = study.to_json(study.bandit_map(args.profile), racing=racemap.racing_map(args.profile))
     print(f"study: {len(doc['bandit'])} bandit cells, {len(doc['racing'])} racing cells")
     _write_json(args, doc)
     return 0
@@ -129,7 +129,7 @@ STAGES: dict[str, tuple[Callable, str]] = {
     "table2": (cmd_table2, "the Table 2 analogue: E[V|mu_k], E[V|do(mu_k)], l_k, h_k"),
     "oracle": (cmd_oracle, "train the context-unaware PPO oracle pi*"),
     "transfer": (cmd_transfer, "Algorithm 1 against its baselines (Fig. 2b)"),
-    "study": (cmd_study, "when do the causal bounds help? the bandit map (and the racing map)"),
+    "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
     "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
 }
 """Stage name -> (function, one-line description)."""

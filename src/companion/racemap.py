@@ -236,38 +236,50 @@ def racing_setup_at(p: float, profile: str | None = None, **overrides) -> transf
                           make_env=RacingAt(p), env_key=artifacts.env_fingerprint(ENV_ID), **overrides)
 
 
-def replay_at(p: float, profile: str | None = None, trials: int | None = None) -> dict:
-    """Algorithm 1 against plain UCB on the frozen arms at ``p``: per-trial worse-arm
-    shares and regrets against the best frozen arm, and their paired differences."""
-    name, _, _, tb = _budgets(profile)
-    setup = racing_setup_at(p, name)
-    pools = transfer.reference(setup, tb.pool_per_context)["pools"]
-    trials = tb.sensitivity_trials if trials is None else int(trials)
+def replay_summary(setup: transfer.Setup, pools: np.ndarray, trials: int) -> dict:
+    """Algorithm 1 against plain UCB on frozen arms (``pools`` as ``transfer.reference``
+    gives them): per-trial worse-arm shares and regrets against the best frozen arm,
+    and their paired differences Alg. 1 - UCB."""
     values = pools.mean(axis=2) @ np.asarray(setup.p_context)   # frozen arm k's mixed value
     best = int(np.argmax(values))
     runs = replay(setup, pools, trials)
     share = {m: (r["arms"] != best).mean(axis=1) for m, r in runs.items()}
     regret = {m: (values[best] - r["returns"]).sum(axis=1) for m, r in runs.items()}
-    return {"best_arm": best, "values": values, "trials": trials, "episodes": setup.episodes,
+    return {"best_arm": best, "values": values, "trials": int(trials), "episodes": setup.episodes,
             "share": share, "regret": regret,
             "share_diff": share["causal_ucb"] - share["ucb"], "regret_diff": regret["causal_ucb"] - regret["ucb"]}
 
 
-def online_at(p: float, profile: str | None = None, trials: int | None = None, jobs: int | None = None,
-              progress: bool = False) -> dict:
-    """The full online pipeline (PPO fine-tuning on line 6) at P(U = 0) = ``p``: the
-    transfer trials of :func:`companion.transfer.run_trials` (cached one per trial), and
-    per trial the worse-arm share of Algorithm 1 less that of plain UCB (the best arm is
-    the best frozen arm at the start) and the final evaluations of each method."""
+def replay_at(p: float, profile: str | None = None, trials: int | None = None) -> dict:
+    """:func:`replay_summary` on the frozen basis policies of P(U = 0) = ``p``."""
     name, _, _, tb = _budgets(profile)
     setup = racing_setup_at(p, name)
-    ref = transfer.reference(setup, tb.pool_per_context)
+    pools = transfer.reference(setup, tb.pool_per_context)["pools"]
+    return replay_summary(setup, pools, tb.sensitivity_trials if trials is None else int(trials))
+
+
+def online(setup: transfer.Setup, pool_per_context: int, trials: int, jobs: int | None = None,
+           progress: bool = False) -> dict:
+    """The full online pipeline (PPO fine-tuning on line 6) of ``setup``: the transfer
+    trials of :func:`companion.transfer.run_trials` (cached one per trial) and, per trial,
+    the worse-arm share of Algorithm 1 less that of plain UCB (the best arm: the best
+    basis policy at the start) and the final evaluation of each method."""
+    ref = transfer.reference(setup, pool_per_context)
     best = int(np.argmax(ref["basis_values"]))
-    runs = transfer.run_trials(setup, tb.trials if trials is None else trials, jobs, progress=progress)
+    runs = transfer.run_trials(setup, trials, jobs, progress=progress)
     share = {m: np.array([(r[m]["arms"] != best).mean() for r in runs]) for m in ("causal_ucb", "ucb")}
-    final = {m: np.array([r[m]["evals"][-1] for r in runs]) for m in transfer.METHODS}
+    final = {m: np.array([float(r[m]["evals"][-1]) for r in runs]) for m in setup.methods}
     return {"best_arm": best, "basis_values": ref["basis_values"], "share": share, "final": final,
             "share_diff": share["causal_ucb"] - share["ucb"], "trials": len(runs)}
+
+
+def online_at(p: float, profile: str | None = None, trials: int | None = None, jobs: int | None = None,
+              progress: bool = False) -> dict:
+    """:func:`online` at P(U = 0) = ``p`` with the profile's budgets: what the lead runs
+    at full scale (``online_at(0.5, "full")``); at the paper's value it is the headline run."""
+    name, _, _, tb = _budgets(profile)
+    return online(racing_setup_at(p, name), tb.pool_per_context, tb.trials if trials is None else int(trials),
+                  jobs, progress)
 
 
 # ---------------------------------------------------------------- the map

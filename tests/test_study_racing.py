@@ -1,0 +1,165 @@
+"""Tests of the racing half of chapter 08: companion.racemap (the map over P(U = 0)),
+companion.headroom (the references), the drivers that read the track, and their figures."""
+
+import json
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from companion import basis, drivers, experts, headroom, profiles, racemap, racing, study
+from companion.plotting import headroom as fig
+from companion.rollout import evaluate
+from standins import stand_in_setup
+
+EB, BB = profiles.select(experts.BUDGETS, "ci"), profiles.select(basis.BUDGETS, "ci")
+
+
+# ---------------------------------------------------------------- keys
+def test_default_p_keeps_the_default_keys():
+    assert racemap.dataset_params(racing.P_STRAIGHT, EB) == experts.dataset_params(EB, racing.ENV_ID)
+    assert racemap.basis_params(racing.P_STRAIGHT, EB, BB) == basis.basis_params(EB, BB, racing.ENV_ID)
+
+
+def test_another_p_makes_new_keys():
+    keys = {p: racemap.dataset_params(p, EB) for p in racemap.P_GRID}
+    assert len({json.dumps(k, sort_keys=True, default=repr) for k in keys.values()}) == len(racemap.P_GRID)
+    assert keys[0.5]["p_straight"] == 0.5 and "p_straight" not in keys[racing.P_STRAIGHT]
+    assert racemap.basis_params(0.5, EB, BB)["dataset"] == keys[0.5]
+    assert racemap.basis_params(0.5, EB, BB) != racemap.basis_params(0.6, EB, BB)
+
+
+def test_environment_factory_is_picklable_and_keyed_by_p():
+    import pickle
+
+    make = pickle.loads(pickle.dumps(racemap.RacingAt(0.6)))
+    assert make().unwrapped.p_straight == 0.6
+    a = stand_in_setup(make_env=racemap.RacingAt(0.6)).params()["make_env"]
+    b = stand_in_setup(make_env=racemap.RacingAt(0.8)).params()["make_env"]
+    assert a != b and "0.6" in a          # the repr (no memory address) keys the trial
+
+
+@pytest.mark.parametrize("p", [0.0, 1.0, -0.1, 1.5, True, "0.5", None])
+def test_bad_p_is_named(p):
+    with pytest.raises(ValueError, match="p_straight"):
+        racemap.check_p(p)
+
+
+# ---------------------------------------------------------------- replay and the online pipeline
+def _pools(rng, values, n=30):
+    return np.stack([rng.normal(v, 0.05, size=(2, n)) for v in values])
+
+
+def test_replay_summary_on_stand_in_arms():
+    setup = stand_in_setup(episodes=40, lower=(-1.0, -1.0), upper=(0.1, 0.1))
+    out = racemap.replay_summary(setup, _pools(np.random.default_rng(0), [0.0, 0.3]), trials=8)
+    assert out["best_arm"] == 1 and out["trials"] == 8
+    assert out["share_diff"].shape == (8,) and out["regret_diff"].shape == (8,)
+    assert np.allclose(out["share_diff"], out["share"]["causal_ucb"] - out["share"]["ucb"])
+    assert np.all((out["share"]["ucb"] >= 0) & (out["share"]["ucb"] <= 1))
+
+
+def test_online_pipeline_on_stand_ins(empty_cache):
+    setup = stand_in_setup(episodes=8, eval_every=4, p_context=(0.5, 0.5))
+    out = racemap.online(setup, pool_per_context=3, trials=2, jobs=1)
+    assert out["trials"] == 2 and out["share_diff"].shape == (2,)
+    assert set(out["final"]) == set(setup.methods)
+    assert len(list(empty_cache.glob("transfer-trial-*"))) == 2   # cached one per trial
+
+
+# ---------------------------------------------------------------- the JSON
+def _cells():
+    table = {f: 0 for f in racemap.TABLE_FIELDS} | {
+        "k": 2, "greedy_arm": 0, "best_arm": 1, "expert_best_arm": 1, "trap": True, "expert_trap": True, "h": 0.4,
+        "empirical_mean": [0.45, 0.3], "true_value": [0.1, 0.2], "p_arm": [0.7, 0.3]}
+    return [{"p_context": p, "measure": m, "meaning": m, "estimate": -0.1 * p, "lo": -0.2, "hi": 0.0, "n": 40,
+             "episodes": 60, "replay_best_arm": 1, **table} for p in (0.5, 0.7) for m in racemap.MEASURES]
+
+
+def test_json_schema():
+    doc = json.loads(json.dumps(study.to_json({"bandit": []}, racing=_cells())))
+    assert set(doc) == {"bandit", "racing"}
+    for cell in doc["racing"]:
+        assert {"p_context", "estimate", "lo", "hi", "n", "measure", *racemap.TABLE_FIELDS} <= set(cell)
+        assert cell["lo"] <= cell["estimate"] <= cell["hi"] or math.isclose(cell["lo"], cell["hi"])
+
+
+# ---------------------------------------------------------------- drivers
+@pytest.mark.parametrize("u", [0, 1])
+def test_memory_driver_finishes_both_tracks(u):
+    r = evaluate(drivers.memory_driver(v_start=1.0, d_switch=16.0), u, 4, seed=500)
+    assert r["finish_rate"] == 1.0
+
+
+def test_memory_beats_memoryless():
+    memory = headroom.driver_returns(lambda: drivers.memory_driver(v_start=1.0, d_switch=16.0), 6, 500)
+    memoryless = headroom.driver_returns(lambda: drivers.wall_follower(1.0, 0.08), 6, 500)
+    assert headroom.P @ memory.mean(axis=1) > headroom.P @ memoryless.mean(axis=1) + 0.05
+    assert memory[0].mean() > memoryless[0].mean() + 0.1   # it sprints on the straight track
+
+
+def test_memory_resets_at_each_episode():
+    d, env = drivers.memory_driver(v_start=1.0, d_switch=16.0), racing.make()
+    first = evaluate(d, 0, 2, seed=7, env=env)        # one instance, two episodes in a row
+    again = evaluate(drivers.memory_driver(v_start=1.0, d_switch=16.0), 0, 2, seed=7, env=env)
+    assert first == again
+
+
+def test_bad_driver_settings_are_named():
+    with pytest.raises(ValueError, match="d_switch"):
+        drivers.MemoryDriver(d_switch=0)
+    with pytest.raises(ValueError, match="v_start"):
+        drivers.MemoryDriver(v_start=3.0)
+    with pytest.raises(ValueError, match="driver='fast'"):
+        headroom.make_driver("fast", {})
+    with pytest.raises(ValueError, match="which="):
+        headroom.ppo_reference("bogus")
+    with pytest.raises(ValueError, match="n_per_context"):
+        headroom.driver_returns(drivers.curve_driver, 0, 0)
+
+
+# ---------------------------------------------------------------- headroom arithmetic
+def test_mixed_value_and_interval():
+    r = np.array([[1.0, 3.0, 2.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
+    m = headroom.mixed(r, (0.5, 0.5))
+    assert m["value"] == pytest.approx(1.0) and m["lo"] < 1.0 < m["hi"] and m["n"] == 4
+    with pytest.raises(ValueError, match="shape"):
+        headroom.mixed(np.zeros((3, 4)))
+
+
+def test_reference_line_gap_and_steps():
+    refs = {"a": {"value": 0.2}, "b": {"value": 0.35}, "h, eq. (4)": {"value": 0.42},
+            "expert, sees U": {"value": 0.45}}
+    assert headroom.reference_line(refs) == ("b", 0.35)
+    assert np.allclose(headroom.gap_closed([0.2, 0.275], 0.2, 0.35), [0.0, 0.5])
+    with pytest.raises(ValueError, match="above the best basis"):
+        headroom.gap_closed([0.1], 0.3, 0.2)
+    assert headroom.steps_to([(0, 0.1), (10, 0.2), (20, 0.3)], 0.25) == 20
+    assert headroom.steps_to([(0, 0.1)], 0.25) == math.inf
+    with pytest.raises(ValueError, match="HeadroomBudget.ppo_steps"):
+        headroom.HeadroomBudget(1, 1, 0, 1)
+
+
+# ---------------------------------------------------------------- figures
+def test_figures_draw_and_name_bad_input():
+    f = fig.racing_map_figure(_cells())
+    assert len(f.axes) == 3
+    plt.close(f)
+    _, ax = plt.subplots()
+    fig.plot_references(ax, {"a": {"value": 0.2, "lo": 0.1, "hi": 0.3}, "h": {"value": 0.4, "lo": math.nan,
+                                                                          "hi": math.nan}}, 0.15, "a")
+    fig.plot_ppo_curves(ax, {"ppo": [(0, 0.1), (100, 0.2)]}, {"halfway": 0.25})
+    plt.close("all")
+    with pytest.raises(ValueError, match="empty"):
+        fig.racing_map_figure([])
+    with pytest.raises(ValueError, match="lack the field"):
+        fig.plot_racing_table(plt.gca(), [{"p_context": 0.5}])
+    with pytest.raises(ValueError, match="measure='nope'"):
+        fig.plot_racing_gain(plt.gca(), _cells(), "nope")
+    with pytest.raises(ValueError, match="rows \\(steps, value\\)"):
+        fig.plot_ppo_curves(plt.gca(), {"x": [1, 2, 3]})
+    plt.close("all")
