@@ -278,3 +278,21 @@ def steps_to(curve, level: float) -> float:
         if value >= level:
             return float(steps)
     return math.inf
+
+
+def halfway(curve, best_basis: float, line: float, mean_length: float) -> dict:
+    """What closing half the gap from the best basis policy to the reference line takes
+    along a PPO learning curve: the ``level`` halfway, the first ``steps`` at which the
+    curve reaches it (``inf`` if it never does within the curve) and the same in
+    episodes (steps / ``mean_length``, the mean episode length of the trained policy)."""
+    if not mean_length > 0:
+        raise ValueError(f"mean_length={mean_length} must be > 0")
+    level = best_basis + 0.5 * (line - best_basis)
+    steps = steps_to(curve, level)
+    return {"level": float(level), "steps": steps, "episodes": steps / mean_length,
+            "budget": float(max(s for s, _ in curve)), "reached": math.isfinite(steps)}
+
+
+def episode_length(policy, n: int = 40) -> float:
+    """Mean episode length (steps) of ``policy`` with U ~ P(U) on the scoring seeds."""
+    return float(simulate(policy, n_episodes=n, seed=SCORING_SEED).lengths.mean())
