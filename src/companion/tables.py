@@ -138,4 +138,33 @@ def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
             out[col] = np.where(out[col].astype(bool), "yes", "no")
         else:
             out[col] = [_sig(float(v)) for v in out[col]]
+
+def _interval(m: float, lo: float, hi: float, digits: int = 3) -> str:
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if np.isfinite(lo) else f"{m:.{digits}f}"
+
+
+def racing_map_frame(cells):
+    """One row per P(U = 0) of :func:`companion.racemap.racing_map`: the Table 2 numbers
+    of the arm that looks best in the data and of the best arm, the common cap h, the lower
+    bounds, and the frozen-arm differences Alg. 1 - UCB with their 95% intervals."""
+    rows = {}
+    for c in cells:
+        r = rows.setdefault(c["p_context"], {})
+        g, b = c["greedy_arm"], c["best_arm"]
+        r.update({"K": c["k"], "h = E[V]": c["h"], "l_k": ", ".join(f"{x:.3f}" for x in c["lower"]),
+                  "looks best: E[V|mu]": c["empirical_mean"][g], "its E[V|do(mu)]": c["true_value"][g],
+                  "best E[V|do(mu)]": c["true_value"][b], "trap": c["trap"]})
+        r[{"worse_share": "worse-arm share, Alg. 1 - UCB", "regret": "regret, Alg. 1 - UCB"}[c["measure"]]] = \
+            _interval(c["estimate"], c["lo"], c["hi"])
+    frame = pd.DataFrame(rows).T
+    frame.index.name = "P(U=0)"
+    return frame
+
+
+def references_frame(refs, line: str | None = None):
+    """The headroom references: mixed value with its 95% interval and the value per track."""
+    out = pd.DataFrame({name: {"mixed value [95%]": _interval(r["value"], r.get("lo", np.nan), r.get("hi", np.nan)),
+                               "straight (U=0)": r.get("U=0", np.nan), "curved (U=1)": r.get("U=1", np.nan),
+                               "episodes per track": r.get("n", 0) or "",
+                               "reference line": "yes" if name == line else ""} for name, r in refs.items()}).T
     return out
