@@ -43,6 +43,11 @@ def test_environment_factory_is_picklable_and_keyed_by_p():
     assert a != b and "0.6" in a          # the repr (no memory address) keys the trial
 
 
+def test_bad_map_budget_is_named():
+    with pytest.raises(ValueError, match="RaceMapBudget.replay_trials=1"):
+        racemap.RaceMapBudget(table_per_context=10, replay_trials=1)
+
+
 @pytest.mark.parametrize("p", [0.0, 1.0, -0.1, 1.5, True, "0.5", None])
 def test_bad_p_is_named(p):
     with pytest.raises(ValueError, match="p_straight"):

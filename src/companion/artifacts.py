@@ -220,6 +220,13 @@ def package_imports(name: str, root: Path = _SRC) -> set[str]:
     path = _module_file(name, root)
     if path is None:
         raise ValueError(f"module {name!r} is not a module of the {PACKAGE} package under {root}")
+    return set(_package_imports(name, root, path, path.stat().st_mtime_ns))
+
+
+@lru_cache(maxsize=None)
+def _package_imports(name: str, root: Path, path: Path, mtime_ns: int) -> frozenset[str]:
+    # parsed once per file version (the mtime is part of the cache key): code_key is called
+    # by every stage on every load, and parsing the whole import graph each time cost seconds
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     found: set[str] = set()
     for node in ast.walk(ast.parse(path.read_text())):
@@ -236,7 +243,7 @@ def package_imports(name: str, root: Path = _SRC) -> set[str]:
                 continue
             found.add(mod)
             found |= {f"{mod}.{a.name}" for a in node.names if _module_file(f"{mod}.{a.name}", root)}
-    return {m for m in found if _module_file(m, root) is not None and m != PACKAGE}
+    return frozenset(m for m in found if _module_file(m, root) is not None and m != PACKAGE)
 
 
 def import_closure(name: str, root: Path = _SRC) -> list[str]:

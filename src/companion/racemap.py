@@ -39,6 +39,25 @@ TABLE_SEED = 30_000
 """first seed of the forced-context episodes that give E[V | do(mu_k)] on the map"""
 
 
+@dataclass(frozen=True)
+class RaceMapBudget:
+    """What the racing map spends per P(U = 0) beyond the stages it shares with the book."""
+
+    table_per_context: int
+    """forced-context episodes per track that give each clone's E[V | do(mu_k)]"""
+    replay_trials: int
+    """paired frozen-arm trials of Algorithm 1 and UCB per P(U = 0)"""
+
+    def __post_init__(self):
+        for f in ("table_per_context", "replay_trials"):
+            if getattr(self, f) < 2:
+                raise ValueError(f"RaceMapBudget.{f}={getattr(self, f)} must be >= 2 (an interval needs two)")
+
+
+BUDGETS = {"ci": RaceMapBudget(table_per_context=200, replay_trials=40),
+           "full": RaceMapBudget(table_per_context=400, replay_trials=100)}
+
+
 def check_p(p: float) -> float:
     """``p`` as a float if it is a probability strictly between 0 and 1, else ``ValueError``."""
     if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
@@ -65,6 +84,11 @@ def _budgets(profile: str | None):
     name = profiles.current(profile)
     return (name, profiles.select(experts.BUDGETS, name), profiles.select(basis.BUDGETS, name),
             profiles.select(transfer.BUDGETS, name))
+
+
+def budget(profile: str | None = None) -> RaceMapBudget:
+    """The racing map's own budgets for the profile in force."""
+    return profiles.select(BUDGETS, profile)
 
 
 # ---------------------------------------------------------------- tau_D at P(U = 0) = p
@@ -156,8 +180,8 @@ def _by_context(policy, n: int, seed: int) -> np.ndarray:
 def expert_values(profile: str | None = None) -> np.ndarray:
     """(2, 2): mean return of the expert for context u (row) on track u' (column), U
     forced; the same at every P(U), so computed once (cached)."""
-    name, eb, bb, _ = _budgets(profile)
-    n = bb.n_eval_episodes // 2
+    name, eb, _, _ = _budgets(profile)
+    n = budget(name).table_per_context
     params = {"experts": experts.dataset_params(eb, ENV_ID)["experts"], "n": n, "seed": TABLE_SEED,
               "code": artifacts.code_key(__name__)}
 
@@ -183,7 +207,7 @@ def table_at(p: float, profile: str | None = None) -> dict:
     """
     p = check_p(p)
     name, eb, bb, _ = _budgets(profile)
-    n = bb.n_eval_episodes // 2
+    n = budget(name).table_per_context
     params = {"basis": basis_params(p, eb, bb), "p_straight": p, "n": n, "seed": TABLE_SEED,
               "code": artifacts.code_key(__name__)}
 
@@ -250,12 +274,32 @@ def replay_summary(setup: transfer.Setup, pools: np.ndarray, trials: int) -> dic
             "share_diff": share["causal_ucb"] - share["ucb"], "regret_diff": regret["causal_ucb"] - regret["ucb"]}
 
 
-def replay_at(p: float, profile: str | None = None, trials: int | None = None) -> dict:
-    """:func:`replay_summary` on the frozen basis policies of P(U = 0) = ``p``."""
+def replay_at(p: float, profile: str | None = None) -> dict:
+    """:func:`replay_summary` on the frozen basis policies of P(U = 0) = ``p`` (cached)."""
     name, _, _, tb = _budgets(profile)
-    setup = racing_setup_at(p, name)
-    pools = transfer.reference(setup, tb.pool_per_context)["pools"]
-    return replay_summary(setup, pools, tb.sensitivity_trials if trials is None else int(trials))
+    setup, trials = racing_setup_at(p, name), budget(name).replay_trials
+    params = {"setup": setup.params(), "pool_per_context": tb.pool_per_context, "trials": trials,
+              "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        pools = transfer.reference(setup, tb.pool_per_context)["pools"]
+        r = replay_summary(setup, pools, trials)
+        flat = {k: v for k, v in r.items() if not isinstance(v, dict)}
+        flat |= {f"{k}/{m}": v for k in ("share", "regret") for m, v in r[k].items()}
+        np.savez(folder / "replay.npz", **flat)
+
+    def load(folder: Path) -> dict:
+        with np.load(folder / "replay.npz") as z:
+            out: dict = {}
+            for k in z.files:
+                v = z[k].item() if z[k].ndim == 0 else z[k]
+                if "/" in k:
+                    out.setdefault(k.split("/")[0], {})[k.split("/")[1]] = v
+                else:
+                    out[k] = v
+        return out
+
+    return artifacts.cached("racemap-replay", params, build, load, verbose=False)
 
 
 def online(setup: transfer.Setup, pool_per_context: int, trials: int, jobs: int | None = None,
