@@ -5,7 +5,7 @@ One module per idea of the paper:
 
 ============  ==========================================================
 ``bandit``    finite contextual bandits as structural models (Example 1)
-``bounds``    causal bounds on E[V | do(mu_k)] (Theorem 1, eqs. (2)-(3))
+``bounds``    causal bounds on E[V | do(mu_k)] (Theorem 1, eqs. (3)-(4))
 ``ucb``       the causal-bound UCB of Algorithm 1 as a reusable object
 ``racing``    the racing environment with a hidden track context (Sec. 4)
 ``experts``   context-aware PPO experts and the expert dataset tau_D

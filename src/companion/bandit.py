@@ -138,7 +138,7 @@ class BanditModel:
     def assumption_gap(self) -> float:
         """``max_{k, j} E[V|mu_j, R_mu=k] - E[V|mu_k, R_mu=k]`` over arms the expert plays.
 
-        Theorem 1's eq. (3) assumes this is ``<= 0``: on the records where the expert chose
+        Theorem 1's eq. (4) assumes this is ``<= 0``: on the records where the expert chose
         arm ``k``, no other arm would have paid more on average. It holds in particular when
         the expert only chooses an arm in contexts where that arm is best.
         """
@@ -148,7 +148,7 @@ class BanditModel:
         return float(gap.max())
 
     def expert_optimal(self, tol: float = 1e-12) -> bool:
-        """Whether eq. (3)'s assumption holds (:meth:`assumption_gap` ``<= tol``)."""
+        """Whether eq. (4)'s assumption holds (:meth:`assumption_gap` ``<= tol``)."""
         return self.assumption_gap() <= tol
 
     def causal_bounds(self, v_min: float, v_max: float, expert_optimal: bool = True):
@@ -280,9 +280,9 @@ def simulate_regret(model: BanditModel, make_policy: Callable[[int], object], ho
 def check_theorem1(n_models: int, seed: int = 0, expert: str = "noisy_best") -> dict[str, int]:
     """Theorem 1 on ``n_models`` random models (``V_l = 0, V_u = 1``), exact probabilities.
 
-    Counts models, eq. (2) violations, models where eq. (3)'s assumption holds, eq. (3)
+    Counts models, eq. (3) violations, models where eq. (4)'s assumption holds, eq. (4)
     violations among those and among the others, and models where line 1 of Algorithm 1
-    would prune an arm given the eq. (2) or the eq. (3) bounds.
+    would prune an arm given the eq. (3) or the eq. (4) bounds.
     """
     out = dict(models=0, eq2_violations=0, assumption_holds=0, eq3_violations_assumption=0,
                eq3_violations_no_assumption=0, line1_prunes=0)

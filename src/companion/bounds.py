@@ -4,12 +4,12 @@ The expert's records ``{m_i, V_i}`` say which basis policy ``mu_k`` produced epi
 ``i`` and what it returned; the context ``U`` is not recorded. The value of running
 ``mu_k`` on every episode, ``E[V | do(mu_k)]``, is then not identified, but it is bounded:
 
-* eq. (2), always (returns in ``[V_l, V_u]``)::
+* eq. (3), always (returns in ``[V_l, V_u]``)::
 
       E[V|mu_k] P(mu_k) + (1 - P(mu_k)) V_l  <=  E[V|do(mu_k)]
                                              <=  E[V|mu_k] P(mu_k) + (1 - P(mu_k)) V_u
 
-* eq. (3), if on the records where the expert ran ``mu_k`` no other basis policy would
+* eq. (4), if on the records where the expert ran ``mu_k`` no other basis policy would
   have done better in expectation (``E[V|mu_j, R_mu=k] <= E[V|mu_k, R_mu=k]``)::
 
       same lower bound  <=  E[V|do(mu_k)]  <=  sum_j E[V|mu_j] P(mu_j)  (= E[V])
@@ -31,11 +31,11 @@ def _theorem1(p: np.ndarray, mean: np.ndarray, v_min: float, v_max: float,
               expert_optimal: bool) -> tuple[np.ndarray, np.ndarray]:
     """Theorem 1 from ``p[k] = P(mu_k)`` and ``mean[k] = E[V|mu_k]`` (NaN allowed where p=0)."""
     observed = np.where(p > 0, p * np.nan_to_num(mean), 0.0)  # E[V|mu_k] P(mu_k), eq. (5)
-    lower = observed + (1.0 - p) * v_min                      # eqs. (2)-(3), left
+    lower = observed + (1.0 - p) * v_min                      # eqs. (3)-(4), left
     if expert_optimal:
-        upper = np.full_like(lower, observed.sum())           # eq. (3), right: E[V]
+        upper = np.full_like(lower, observed.sum())           # eq. (4), right: E[V]
     else:
-        upper = observed + (1.0 - p) * v_max                  # eq. (2), right
+        upper = observed + (1.0 - p) * v_max                  # eq. (3), right
     return lower, upper
 
 
@@ -95,12 +95,12 @@ def causal_bounds(arms, returns, v_min: float, v_max: float, n_arms: int | None 
     :param returns: ``V_i``, the return of record ``i``; each must lie in ``[v_min, v_max]``.
     :param v_min: ``V_l``, the smallest possible return. :param v_max: ``V_u``, the largest.
     :param n_arms: ``K``; default ``max(arms) + 1``. Arms without records are allowed.
-    :param expert_optimal: ``False`` -> eq. (2); ``True`` -> eq. (3) (upper bound ``E[V]``
+    :param expert_optimal: ``False`` -> eq. (3); ``True`` -> eq. (4) (upper bound ``E[V]``
         for every arm, valid only under the theorem's expert-optimality assumption).
     :returns: ``(lower, upper)``, numpy arrays of length ``K``.
 
-    An arm with no records (``P(mu_k) = 0``) gets ``[V_l, V_u]`` from eq. (2) and
-    ``[V_l, E[V]]`` from eq. (3): under eq. (3)'s assumption, the expert's chosen policy
+    An arm with no records (``P(mu_k) = 0``) gets ``[V_l, V_u]`` from eq. (3) and
+    ``[V_l, E[V]]`` from eq. (4): under eq. (4)'s assumption, the expert's chosen policy
     was at least as good as ``mu_k`` on every record, so ``mu_k`` is worth at most ``E[V]``.
     """
     v_min, v_max = _check_range(v_min, v_max)

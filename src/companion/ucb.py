@@ -135,7 +135,7 @@ class CausalUCB:
         return f
 
     def _index(self, f: float) -> list[float]:
-        # eq. (4): H_k(i) = V_hat_k(i-1) + sqrt(2 f(i) / T_k(i-1)); +inf if unpulled, NaN if pruned
+        # eq. (2): H_k(i) = V_hat_k(i-1) + sqrt(2 f(i) / T_k(i-1)); +inf if unpulled, NaN if pruned
         H = [math.nan] * self.n_arms
         for k in self._active:
             T = self._counts[k]
@@ -143,7 +143,7 @@ class CausalUCB:
         return H
 
     def index(self) -> np.ndarray:
-        """``H_k(i)`` for the next episode (eq. (4)); ``+inf`` if unpulled, NaN if pruned."""
+        """``H_k(i)`` for the next episode (eq. (2)); ``+inf`` if unpulled, NaN if pruned."""
         return np.array(self._index(self._f()))
 
     def capped_index(self) -> np.ndarray:
