@@ -168,3 +168,15 @@ def references_frame(refs, line: str | None = None):
                                "episodes per track": r.get("n", 0) or "",
                                "reference line": "yes" if name == line else ""} for name, r in refs.items()}).T
     return out
+
+
+def search_frame(ranking: pd.DataFrame) -> pd.DataFrame:
+    """The fine-tuning search for reading: each scheme's change over its start with its
+    95% interval, the share of the gap to the oracle closed, and the seconds per run."""
+    out = pd.DataFrame(index=ranking.index)
+    change = ranking["final"] - ranking["start"]
+    out["change over the start"] = [f"{_sig(c)} [{_sig(lo - s0)}, {_sig(hi - s0)}]" for c, lo, hi, s0 in
+                                    zip(change, ranking["lo"], ranking["hi"], ranking["start"])]
+    out["share of the gap closed"] = [_sig(g, 2) for g in ranking["gap closed"]]
+    out["seconds per run"] = [f"{x:.0f}" for x in ranking["seconds per run"]]
+    return out
