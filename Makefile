@@ -31,7 +31,7 @@ book: $(STAMP)
 	if [ -f _build/.src-digest ] && [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
 	  echo "make book: src/companion or environment.lock changed since the last build: every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
-	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
+	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"
 
@@ -39,7 +39,7 @@ book: $(STAMP)
 # (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with
 # links relative to the folder's top, so it is printed from a copy placed there.
 pdf: book browser-deps
-	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build --builder singlehtml .
+	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build --builder singlehtml .
 	cp _build/singlehtml/book/intro.html _build/singlehtml/companion.html
 	$(PY) book/_ext/print_pdf.py _build/singlehtml/companion.html _build/companion.pdf
 
@@ -63,6 +63,8 @@ browser-deps:
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq chromium chromium-driver >/dev/null; }
 
+# Progress bars are for a terminal or a live kernel: COMPANION_PROGRESS=0 keeps them out of
+# the executed chapters (and so out of the built pages).
 # Each chapter is executed once: nbval runs it as a test and stores the executed notebook
 # in the build's jupyter-cache (conftest.py), where the -W build finds it by the hash of
 # its code cells; a chapter that failed or changed is not found there and is executed
@@ -71,10 +73,10 @@ TEST_BUILD := .test_build
 test: $(STAMP) browser-deps
 	rm -rf $(TEST_BUILD)
 	@start=$$(date +%s); \
-	COMPANION_PROFILE=ci OMP_NUM_THREADS=1 NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
+	COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
 	  $(PY) -m pytest -q --durations=15 || exit 1; \
 	mid=$$(date +%s); \
-	{ COMPANION_PROFILE=ci OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
+	{ COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
 	  echo $$? > $(TEST_BUILD)/build.rc; } 2>&1 | tee $(TEST_BUILD)/build.log; \
 	[ "$$(cat $(TEST_BUILD)/build.rc)" = 0 ] || exit 1; \
 	echo "make test: pytest $$(( mid - start )) s, book build $$(( $$(date +%s) - mid )) s;" \

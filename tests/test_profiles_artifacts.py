@@ -126,3 +126,32 @@ def test_build_time_excludes_upstream_builds(cache):
     artifacts.cached("down", {"a": 3}, downstream, load)
     up, down = artifacts.inventory("up")[0], artifacts.inventory("down")[0]
     assert up["build_seconds"] >= 0.3 and down["build_seconds"] < 0.2
+
+
+def test_progress_switch(monkeypatch):
+    monkeypatch.delenv("COMPANION_PROGRESS", raising=False)
+    assert profiles.progress() is True            # a terminal or a live kernel: bars
+    monkeypatch.setenv("COMPANION_PROGRESS", "0")
+    assert profiles.progress() is False           # make book, make test
+    assert profiles.progress(True) is True        # an explicit flag wins
+
+
+def test_every_progress_default_follows_the_switch():
+    import importlib
+    import inspect
+    import pkgutil
+
+    import companion
+
+    fixed = []
+    for info in pkgutil.iter_modules(companion.__path__, "companion."):
+        if info.name == "companion.__main__":
+            continue
+        module = importlib.import_module(info.name)
+        for name, fn in inspect.getmembers(module, inspect.isfunction):
+            if fn.__module__ != module.__name__:
+                continue
+            p = inspect.signature(fn).parameters.get("progress")
+            if p is not None and p.default is not inspect.Parameter.empty and p.default is not None:
+                fixed.append(f"{module.__name__}.{name}(progress={p.default!r})")
+    assert not fixed, fixed

@@ -295,9 +295,9 @@ def _load_basis(env_id: str):
 
 
 def load_basis(profile: str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
-               env_id: str = ENV_ID, progress: bool = False) -> Basis:
+               env_id: str = ENV_ID, progress: bool | None = None) -> Basis:
     """The cached :class:`Basis`; builds the experts and the dataset first if needed."""
     eb = expert_budget or profiles.select(experts.BUDGETS, profile)
     bb = budget or profiles.select(BUDGETS, profile)
-    return artifacts.cached("basis", basis_params(eb, bb, env_id), _build_basis(eb, bb, env_id, progress),
+    return artifacts.cached("basis", basis_params(eb, bb, env_id), _build_basis(eb, bb, env_id, profiles.progress(progress)),
                             _load_basis(env_id), verbose=False)

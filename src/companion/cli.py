@@ -35,7 +35,7 @@ def _write_json(args, doc) -> None:
 
 
 def cmd_experts(args) -> int:
-    bundle = experts.expert_bundle(args.profile, jobs=args.jobs, progress=True)
+    bundle = experts.expert_bundle(args.profile, jobs=args.jobs)
     for u, rep in bundle.report.items():
         print(f"expert U={u}: finish rate {rep['finish_rate']:.1%} over {rep['episodes']} episodes, "
               f"mean V = {rep['mean_return']:.3f}")
@@ -44,7 +44,7 @@ def cmd_experts(args) -> int:
 
 
 def cmd_dataset(args) -> int:
-    data = experts.load_dataset(args.profile, jobs=args.jobs, progress=True)
+    data = experts.load_dataset(args.profile, jobs=args.jobs)
     print(f"{len(data)} expert episodes, mean length {data.lengths.mean():.1f}, "
           f"mean V = {data.returns.mean():.3f} (min {data.returns.min():.3f}, max {data.returns.max():.3f})")
     _write_json(args, {"n_episodes": len(data), "returns": data.returns.tolist()})
@@ -52,7 +52,7 @@ def cmd_dataset(args) -> int:
 
 
 def cmd_basis(args) -> int:
-    b = basis.load_basis(args.profile, progress=True)
+    b = basis.load_basis(args.profile)
     print(f"K = {b.k} basis policies; cluster sizes {np.bincount(b.labels).tolist()}")
     for name, (test, train) in b.accuracy.items():
         (r0, f0), (r1, f1) = b.track_returns[name]
@@ -63,7 +63,7 @@ def cmd_basis(args) -> int:
 
 
 def cmd_table2(args) -> int:
-    t = table2.table2(args.profile, progress=True)
+    t = table2.table2(args.profile)
     print("arm   P(mu_k)  E[V|mu_k]  E[V|do(mu_k)]     E[V|do(expert)]   l_k     h_k (eq. 4)  h_k (eq. 3)")
     for k in range(len(t.p)):
         print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"

@@ -142,7 +142,7 @@ class _Curve(BaseCallback):
 
 
 def train_expert(context: int, timesteps: int, seed: int, env_id: str = ENV_ID,
-                 ppo_kwargs: dict | None = None, progress: bool = False) -> tuple[PPO, np.ndarray]:
+                 ppo_kwargs: dict | None = None, progress: bool | None = None) -> tuple[PPO, np.ndarray]:
     """Train the PPO expert pi_e*(., ., U=context) on its own track only (Sec. 4).
 
     :returns: the model and its learning curve, rows (timestep, V of the episode, finished).
@@ -152,7 +152,7 @@ def train_expert(context: int, timesteps: int, seed: int, env_id: str = ENV_ID,
     venv = DummyVecEnv([lambda: ForcedContext(gym.make(env_id, p_straight=P_STRAIGHT), context)] * N_ENVS)
     model = PPO("MlpPolicy", venv, gamma=gamma, seed=seed, device="cpu", verbose=0,
                 policy_kwargs=POLICY_KWARGS, **(PPO_KWARGS if ppo_kwargs is None else ppo_kwargs))
-    curve = _Curve(gamma, timesteps, f"expert U={context}", progress)
+    curve = _Curve(gamma, timesteps, f"expert U={context}", profiles.progress(progress))
     model.learn(total_timesteps=timesteps, callback=curve)
     return model, np.array(curve.rows, dtype=float).reshape(-1, 3)
 
@@ -219,10 +219,11 @@ def _load_experts(folder: Path) -> Experts:
 
 
 def expert_bundle(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                  jobs: int | None = None, progress: bool = False) -> Experts:
+                  jobs: int | None = None, progress: bool | None = None) -> Experts:
     """The cached :class:`Experts`; raises :class:`ExpertUnreliable` naming a failed expert."""
     budget = budget or profiles.select(BUDGETS, profile)
-    bundle = artifacts.cached("experts", _params(budget, env_id), _build_experts(budget, env_id, jobs, progress),
+    bundle = artifacts.cached("experts", _params(budget, env_id),
+                              _build_experts(budget, env_id, jobs, profiles.progress(progress)),
                               _load_experts, verbose=False)
     for u, rep in bundle.report.items():
         if rep["finish_rate"] < rep["threshold"]:
@@ -286,14 +287,14 @@ def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
     return build
 
 
-def _dataset_folder(profile, budget, env_id, jobs=None, progress=False) -> Path:
+def _dataset_folder(profile, budget, env_id, jobs=None, progress=None) -> Path:
     budget = budget or profiles.select(BUDGETS, profile)
     return artifacts.cached("dataset", dataset_params(budget, env_id),
-                            _build_dataset(budget, env_id, jobs, progress), lambda f: f, verbose=False)
+                            _build_dataset(budget, env_id, jobs, profiles.progress(progress)), lambda f: f, verbose=False)
 
 
 def load_dataset(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                 jobs: int | None = None, progress: bool = False) -> ExpertDataset:
+                 jobs: int | None = None, progress: bool | None = None) -> ExpertDataset:
     """The expert dataset tau_D (cached; trains the experts first if needed). No context in it."""
     with np.load(_dataset_folder(profile, budget, env_id, jobs, progress) / "dataset.npz") as z:
         cut = z["offsets"][1:-1]

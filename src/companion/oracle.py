@@ -104,7 +104,7 @@ def oracle_params(profile: str | None = None) -> dict:
             "p_straight": P_STRAIGHT, "seed": SEED, "code": artifacts.code_key(__name__)}
 
 
-def load_oracle(profile: str | None = None, progress: bool = True, jobs: int | None = None):
+def load_oracle(profile: str | None = None, progress: bool | None = None, jobs: int | None = None):
     """The oracle policy (cached) and its mixed value on the scoring seeds: ``(policy, value)``.
     With two or more ``jobs`` the two candidates train in parallel processes."""
     name = profiles.current(profile)
@@ -115,7 +115,7 @@ def load_oracle(profile: str | None = None, progress: bool = True, jobs: int | N
         start = Evaluator(p, budget.eval_per_context, b.gamma, seed=SCORING_SEED)
         best = int(np.argmax([start(pol) for pol in b.policies]))   # the better mu_k at the start
         inits = (None, b.policies[best].state_dict())
-        args = [(dict(b.policy_kwargs), b.gamma, init, budget, progress, str(folder), cand)
+        args = [(dict(b.policy_kwargs), b.gamma, init, budget, profiles.progress(progress), str(folder), cand)
                 for init, cand in zip(inits, CANDIDATES)]
         if profiles.jobs(jobs) > 1:
             reports = Parallel(n_jobs=2)(delayed(_train_candidate)(*a) for a in args)

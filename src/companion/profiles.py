@@ -12,6 +12,10 @@ profile, and asks this module which one is in force::
     BUDGETS = {"ci": BanditBudget(seeds=20, horizon=2_000),
                "full": BanditBudget(seeds=200, horizon=10_000)}
     budget = select(BUDGETS)          # the instance for the current profile
+
+A second switch, ``COMPANION_PROGRESS``, decides whether the long stages draw progress
+bars (:func:`progress`): on by default, for a terminal and a live kernel; ``make book``
+and ``make test`` set it to ``0``, so that no bar is frozen into a built page.
 """
 
 from __future__ import annotations
@@ -69,3 +73,15 @@ def jobs(n: int | None = None) -> int:
     if n < 1:
         raise ValueError(f"jobs={n} must be >= 1")
     return int(n)
+
+
+PROGRESS_VAR = "COMPANION_PROGRESS"
+
+
+def progress(flag: bool | None = None) -> bool:
+    """Whether to draw progress bars: ``flag`` if given, else False when
+    ``$COMPANION_PROGRESS`` is ``"0"``, else True. Every ``progress=None`` default in the
+    package resolves through here."""
+    if flag is not None:
+        return bool(flag)
+    return os.environ.get(PROGRESS_VAR, "").strip() != "0"

@@ -172,7 +172,7 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
 
 
 def run_experiment(profile: str | None = None, jobs: int | None = None, scheduler: str | None = None,
-                   progress: bool = True, sensitivity_study: bool = True) -> TransferResult:
+                   progress: bool | None = None, sensitivity_study: bool = True) -> TransferResult:
     """The whole racing experiment at the profile's budgets (everything cached)."""
     profile = current(profile)
     budget = select(BUDGETS, profile)

@@ -33,7 +33,7 @@ import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from tqdm.auto import tqdm
 
-from . import racing
+from . import profiles, racing
 
 Act = Callable[[np.ndarray, np.ndarray], Sequence[int]]
 """``act(observations (m, d), episode ids (m,)) -> one action per row``."""
@@ -123,7 +123,7 @@ class Rollouts:
 
 
 def run(envs: Sequence[gym.Env], starts: Sequence[tuple[int, dict | None]], act: Act, gamma: float,
-        keep: bool = False, progress: bool = False, desc: str = "episodes") -> Rollouts:
+        keep: bool = False, progress: bool | None = None, desc: str = "episodes") -> Rollouts:
     """Drive the episodes ``starts[i] = (reset seed, reset options)`` in lockstep.
 
     Environment ``j`` runs one episode at a time, taking the next one from the queue when
@@ -138,7 +138,7 @@ def run(envs: Sequence[gym.Env], starts: Sequence[tuple[int, dict | None]], act:
     out = Rollouts(np.zeros(n), np.zeros(n, int), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, int))
     obs_, act_, rew_, pos_, con_ = ([[] for _ in range(n)] for _ in range(5))
     obs, slot, queue = [None] * len(envs), [-1] * len(envs), iter(range(n))
-    bar = tqdm(total=n, desc=desc, disable=not progress, leave=False)
+    bar = tqdm(total=n, desc=desc, disable=not profiles.progress(progress), leave=False)
 
     def start(j: int) -> None:
         i = slot[j] = next(queue, -1)
@@ -201,7 +201,7 @@ def episode_seed(seed: int, episode: int) -> int:
 
 def simulate(policy, env_id: str = racing.ENV_ID, n_episodes: int | None = None, *, seed: int,
              context: int | None = None, p_straight: float = racing.P_STRAIGHT, sample: bool = True,
-             keep: bool = False, episode_ids=None, n_envs: int = 16, progress: bool = False) -> Rollouts:
+             keep: bool = False, episode_ids=None, n_envs: int = 16, progress: bool | None = None) -> Rollouts:
     """Drive an SB3 ``policy`` (or any ``obs -> probabilities`` function) for many episodes.
 
     Episode ``i`` resets with :func:`episode_seed` ``(seed, i)`` and samples from its own
@@ -254,7 +254,7 @@ class Evaluator:
         """Every evaluation episode's return V, shape (n_contexts, n_per_context)."""
         rng, pi = np.random.default_rng(self.seed), actor(policy)
         starts = [(self.seed + j, {"context": int(u)}) for j, u in enumerate(self.contexts)]
-        ro = run(self.envs, starts, lambda obs, ids: sample(pi(obs), rng), self.gamma)
+        ro = run(self.envs, starts, lambda obs, ids: sample(pi(obs), rng), self.gamma, progress=False)
         return ro.returns.reshape(len(self.p), self.n)
 
     def __call__(self, policy: ActorCriticPolicy) -> float:

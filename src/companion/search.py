@@ -34,7 +34,7 @@ pi_BC; and SB3's own PPO settings on SB3-sized batches (the headline scheme)."""
 
 
 def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int | None = None,
-                    schemes: dict[str, Finetune] | None = None, progress: bool = True):
+                    schemes: dict[str, Finetune] | None = None, progress: bool | None = None):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
 
     Trials ``100..100+seeds-1``: not the headline trials' seeds. :returns: a DataFrame

@@ -126,7 +126,7 @@ def _load_table(folder: Path) -> Table2:
 
 
 def table2(profile: str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
-           env_id: str = ENV_ID, progress: bool = False) -> Table2:
+           env_id: str = ENV_ID, progress: bool | None = None) -> Table2:
     """The Table 2 analogue (cached): P(mu_k), E[V|mu_k], E[V|do(mu_k)] +- SE, l_k, h_k."""
     name = profiles.current(profile)
     eb = expert_budget or profiles.select(experts.BUDGETS, name)
@@ -134,7 +134,7 @@ def table2(profile: str | None = None, *, expert_budget=None, budget: BasisBudge
     b = load_basis(expert_budget=eb, budget=bb, env_id=env_id, progress=progress)
     params = {"basis": basis_params(eb, bb, env_id), "profile": name, "code": artifacts.code_key(__name__)}
     kw = {"budget": eb, "env_id": env_id}
-    return artifacts.cached("table2", params, _build_table(b, bb, name, env_id, kw, progress), _load_table,
+    return artifacts.cached("table2", params, _build_table(b, bb, name, env_id, kw, profiles.progress(progress)), _load_table,
                             verbose=False)
 
 

@@ -28,6 +28,7 @@ from . import artifacts, racing
 from .basis import load_basis
 from .finetune import Finetune, OnlineLearner, make_model
 from .profiles import jobs as profiles_jobs
+from .profiles import progress as progress_on
 from .profiles import select
 from .racing import P_STRAIGHT
 from .rollout import Evaluator
@@ -282,7 +283,7 @@ def _execute(setup: Setup, trials: Sequence[int], jobs: int,
 
 
 def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = None, scheduler: str | None = None,
-               progress: bool = True) -> list[dict]:
+               progress: bool | None = None) -> list[dict]:
     """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival.
     ``jobs`` processes (default :func:`companion.profiles.jobs`), or a dask ``scheduler``."""
     jobs = profiles_jobs(jobs)
@@ -290,7 +291,7 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = Non
     params = {t: {**setup.params(), "trial": t} for t in trials}
     todo = [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
     with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
-              disable=not progress) as bar:
+              disable=not progress_on(progress)) as bar:
         for t, result in _execute(setup, todo, jobs, scheduler):
             seconds = sum(float(r["seconds"]) for r in result.values())   # compute time in the worker
             artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False,
