@@ -154,7 +154,7 @@ class TransferResult:
         return pd.DataFrame(rows, index=[f"U={u}" for u in range(len(next(iter(rows.values()))))]).T
 
     def to_json(self) -> dict:
-        """The --json document (see the issue): returns and arms per trial, per method."""
+        """The ``transfer --json`` document: returns, arms and evaluations per trial, per method."""
         methods = {m: {k: self.runs[m][k].tolist() for k in ("returns", "arms", "evals")} for m in METHODS}
         return {"profile": self.profile, "episodes": self.episodes, "trials": self.trials,
                 "best_arm": self.best_arm, "oracle_value": self.oracle_value,

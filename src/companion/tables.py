@@ -15,8 +15,19 @@ from .paper import PAPER_TABLE2
 
 
 def _value(v):
-    """A constant as the table shows it: tuples joined, floats as they are."""
-    return ", ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else v
+    """A constant as the table shows it: tuples joined, numbers to four significant figures."""
+    if isinstance(v, tuple):
+        return ", ".join(f"{x:.4g}" for x in v)
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def wrapped(df, digits: int = 3):
+    """``df`` for reading: every cell's full text, wrapped within its column (never cut
+    with "..."), and floats to ``digits`` significant figures (a pandas Styler)."""
+    fmt = {c: f"{{:.{digits}g}}" for c in df.columns if pd.api.types.is_float_dtype(df[c])}
+    return (df.style.format(fmt, na_rep="")
+              .set_properties(**{"white-space": "normal", "text-align": "left"})
+              .set_table_styles([{"selector": "th", "props": [("white-space", "normal")]}]))
 
 
 def constants_frame():
@@ -37,16 +48,17 @@ def observation_frame(obs: np.ndarray | None = None):
 def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
     """One row per (driver, track) of :func:`evaluate` results (a DataFrame)."""
     rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
-             "mean V": s["return"], "se": s["se"], "finish rate": s["finish_rate"],
-             "steps": s["steps"], "contact steps": s["contacts"]} for (name, u), s in stats.items()]
+             "mean return V": s["return"], "SE of the mean": s["se"], "finish rate": s["finish_rate"],
+             "mean steps": s["steps"], "mean contact steps": s["contacts"]} for (name, u), s in stats.items()]
     return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
 
 
 def runs_frame(bundle):
     """Every PPO run of both experts on its own track, the chosen ones marked (a DataFrame)."""
-    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": j == bundle.chosen[u],
-             "finish rate": r["finish_rate"], "mean V": r["mean_return"], "mean steps": r["mean_steps"],
-             "mean V, greedy": r["greedy_mean_return"], "mean steps, greedy": r["greedy_mean_steps"]}
+    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": "yes" if j == bundle.chosen[u] else "",
+             "finish rate": r["finish_rate"], "mean return V": r["mean_return"], "mean steps": r["mean_steps"],
+             "mean return V, greedy actions": r["greedy_mean_return"],
+             "mean steps, greedy actions": r["greedy_mean_steps"]}
             for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
     return pd.DataFrame(rows).set_index(["expert", "seed"]).round(3)
 

@@ -110,7 +110,7 @@ def plot_observed_vs_interventional(ax: Axes, model) -> None:
             (-0.18, model.observational_means(), "observed $E[r\\mid a]$", COLORS["observational"]),
             (0.18, model.interventional_means(), "interventional $E[r\\mid do(a)]$", COLORS["oracle"])):
         bars = ax.bar(arms + shift, values, width=0.34, label=label, color=color)
-        ax.bar_label(bars, fmt="%.4g", fontsize=9)
+        ax.bar_label(bars, fmt="%.3g", fontsize=10)
     ax.set_xticks(arms, [f"a={a}" for a in arms])
     ax.set_ylim(0, 1.3 * np.nanmax(ax.get_ylim()))
     ax.set_ylabel("mean reward")
@@ -139,7 +139,7 @@ def plot_bounds(ax: Axes, bounds: dict[str, tuple[np.ndarray, np.ndarray]], trut
                    edgecolor=COLORS["observational"], zorder=3, label="$E[V\\mid \\mu_k]$")
     ax.set_xticks(np.arange(K), [f"$\\mu_{k}$" for k in range(K)])
     ax.set_xlim(-0.6, K - 0.4)
-    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5))
 
 
 def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float = 1.0,
@@ -151,11 +151,11 @@ def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float 
     model = example1(p0, accuracy)
     bounds = {"bound (3)": model.causal_bounds(v_min, v_max, expert_optimal=False),
               "bound (4)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
-    fig, ax = plt.subplots(figsize=(6.4, 3.4))
+    fig, ax = plt.subplots(figsize=(7.2, 3.4))
     plot_bounds(ax, bounds, model.interventional_means(), model.observational_means())
     holds = "holds" if model.expert_optimal() else "fails"
-    ax.set_title(f"P(U=0)={p0:.2f}, expert accuracy={accuracy:.2f}: the assumption of (4) {holds}",
-                 fontsize=9)
+    ax.set_title(f"P(U=0) = {p0:.2f}, expert accuracy {accuracy:.2f}: the assumption of (4) {holds}",
+                 fontsize=10)
     ax.set_ylabel("reward")
     ax.set_ylim(v_min - 0.03 * (v_max - v_min), v_max + 0.03 * (v_max - v_min))
     fig.tight_layout()
@@ -173,18 +173,41 @@ def plot_regret(ax: Axes, curves: dict[str, np.ndarray], colors: dict[str, str] 
     ax.legend(loc="upper left")
 
 
+def plot_regret_spread(ax: Axes, curves: dict[str, np.ndarray], colors: dict[str, str] | None = None,
+                       quantiles: tuple[float, float] = (0.05, 0.95)) -> None:
+    """How the runs spread: per method, the median cumulative regret over seeds (solid) and
+    the range between the ``quantiles`` of the runs (shaded, dashed edges)."""
+    lo_q, hi_q = quantiles
+    for name, runs in curves.items():
+        runs = np.atleast_2d(np.asarray(runs, dtype=float))
+        x = np.arange(1, runs.shape[1] + 1)
+        lo, med, hi = np.quantile(runs, [lo_q, 0.5, hi_q], axis=0)
+        (line,) = ax.plot(x, med, lw=1.6, color=(colors or {}).get(name), label=f"{name}, median")
+        ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.12, lw=0)
+        ax.plot(x, hi, color=line.get_color(), lw=1, ls="--",
+                label=f"{name}, {lo_q:.0%} to {hi_q:.0%} of runs")
+        ax.plot(x, lo, color=line.get_color(), lw=1, ls="--")
+    ax.set_xlabel("round $t$")
+    ax.set_ylabel("cumulative regret")
+    ax.legend(loc="upper left")
+
+
 def plot_cap_trace(ax: Axes, trace: dict[str, np.ndarray], upper: np.ndarray, arm: int,
                    label: str = "") -> None:
-    """``H_k``, ``h_k`` and ``min{H_k, h_k}`` of one arm over rounds (from ``run_policy(trace=True)``)."""
+    """``H_k``, ``h_k`` and ``min{H_k, h_k}`` of one arm over rounds (from ``run_policy(trace=True)``).
+
+    The capped index is drawn as a wide pale band under the other two lines, so that it
+    stays visible where it coincides with the cap or with ``H_k``.
+    """
     H = trace["index"][:, arm]
     t = np.arange(1, H.size + 1)
     ok = np.isfinite(H)
-    ax.plot(t[ok], H[ok], color="C0", lw=1.2, label=f"$H_{arm}$ (UCB index)")
-    ax.axhline(upper[arm], color="C3", ls="--", lw=1.2, label=f"$h_{arm}$ (causal cap)")
-    ax.plot(t[ok], trace["capped_index"][ok, arm], color="C1", lw=2, alpha=0.7,
-            label=f"$\\min\\{{H_{arm}, h_{arm}\\}}$")
+    ax.plot(t[ok], trace["capped_index"][ok, arm], color="C1", lw=6, alpha=0.45, zorder=1,
+            solid_capstyle="butt", label=f"$\\min\\{{H_{arm}, h_{arm}\\}}$ (capped index)")
+    ax.plot(t[ok], H[ok], color="C0", lw=1.2, zorder=2, label=f"$H_{arm}$ (UCB index)")
+    ax.axhline(upper[arm], color="C3", ls=(0, (4, 3)), lw=1.2, zorder=3, label=f"$h_{arm}$ (causal cap)")
     ax.set_xscale("log")
     ax.set_xlabel("round $t$")
     ax.set_ylabel("index")
-    ax.set_title(label, fontsize=9)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(label, fontsize=10)
+    ax.legend(loc="upper right")

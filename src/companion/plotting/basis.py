@@ -18,7 +18,7 @@ def plot_explained_variance(axes, c: Clustering, n: int = 10) -> None:
     ax.axhline(VARIANCE_KEPT, color="tab:blue", ls=":", lw=1)
     ax.axvline(c.n_components + 0.5, color="tab:red", ls="--", lw=1, label=f"kept: {c.n_components} components")
     ax.set(xlabel="principal component", ylim=(0, 1.02))
-    ax.legend(loc="center right", fontsize=8)
+    ax.legend(loc="center right", fontsize=10)
     ks = sorted(c.silhouette)
     axes[1].plot(ks, [c.silhouette[k] for k in ks], "o-", color="black")
     axes[1].plot(c.k, c.silhouette[c.k], "o", ms=10, mfc="none", color="tab:red", label=f"chosen K = {c.k}")
@@ -39,7 +39,7 @@ def plot_clusters(ax, c: Clustering, hidden: np.ndarray | None = None) -> None:
                        facecolors="none" if marker == "o" else None)
     ax.set_xlabel("PC 1")
     ax.set_ylabel("PC 2")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
 
 
 def plot_table2(ax, t: Table2) -> None:

@@ -89,11 +89,11 @@ def _line(x, y, name: str, color: str, **kw):
 
 def bounds_explorer(p0s: Sequence[float], accuracies: Sequence[float], v_min: float = 1.0,
                     v_max: float = 11.0, active: float = 0.5):
-    """Eq. (2) and eq. (3) bounds of Example 1 against the expert's accuracy, per P(U=0).
+    """Theorem 1's bounds (3) and (4) for Example 1 against the expert's accuracy, per P(U=0).
 
     The kernel-free twin of chapter 02's explorer: the slider sets ``P(U=0)``, the x-axis
-    is the accuracy, one panel per action; a red cross marks a true effect outside eq.
-    (3)'s interval. Computed with ``example1(p0, accuracy).causal_bounds``.
+    is the accuracy, one panel per action; a red cross marks a true effect outside its
+    interval from bound (4). Computed with ``example1(p0, accuracy).causal_bounds``.
     """
     from ..bandit import example1
     from . import COLORS
@@ -112,11 +112,11 @@ def bounds_explorer(p0s: Sequence[float], accuracies: Sequence[float], v_min: fl
             out = (truth[k] < eq3[:, 0, k]) | (truth[k] > eq3[:, 1, k])
             legend = dict(showlegend=k == 0, legendgroup=None)
             traces += [(t.update(**legend), 1, k + 1) for t in (
-                _line(acc, eq2[:, 0, k], "lower bound l (eqs. (2), (3))", "tab:blue"),
-                _line(acc, eq2[:, 1, k], "upper bound, eq. (2)", "tab:blue", dash="dash"),
-                _line(acc, eq3[:, 1, k], "upper bound, eq. (3)", "tab:orange"),
+                _line(acc, eq2[:, 0, k], "lower bound l, (3) and (4)", "tab:blue"),
+                _line(acc, eq2[:, 1, k], "upper bound h, (3)", "tab:blue", dash="dash"),
+                _line(acc, eq3[:, 1, k], "upper bound h, (4)", "tab:orange"),
                 _line(acc, np.full(acc.size, truth[k]), "true effect E[V|do(a)]", COLORS["oracle"]),
-                _line(acc[out], np.full(out.sum(), truth[k]), "true effect outside eq. (3)",
+                _line(acc[out], np.full(out.sum(), truth[k]), "true effect outside (4)",
                       "red", mode="markers", marker=dict(symbol="x", size=9, color=_hex("red"))))]
         steps[f"{p0:.2f}"] = traces
     names = list(steps)

@@ -87,7 +87,7 @@ def plot_learning_curves(ax, bundle: Experts, window: int = 25) -> None:
                     lw=1.8 if chosen else 0.7, alpha=1.0 if chosen else 0.45, label=label)
     ax.set_xlabel("PPO timesteps on its own track")
     ax.set_ylabel(f"episode return V (mean of {window})")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
 
 
 def draw_driven(axes, policies: dict, episodes: int = 3, seed: int = 0, env_id: str = ENV_ID) -> None:
@@ -99,5 +99,5 @@ def draw_driven(axes, policies: dict, episodes: int = 3, seed: int = 0, env_id: 
         for (name, pol), col in zip(policies.items(), colors):
             eps = [rollout(env, driver(pol, seed + i), seed + i, context=u) for i in range(episodes)]
             draw_track(ax, u, eps, color=col, alpha=0.8)
-    axes[-1].legend([Line2D([], [], color=c) for c in colors], list(policies), loc="center left",
-                    bbox_to_anchor=(1.0, 0.5))
+    for ax in axes:
+        ax.legend([Line2D([], [], color=c) for c in colors], list(policies), loc="lower right")

@@ -23,7 +23,7 @@ def _basis_lines(ax, basis_values) -> None:
     for k in np.argsort(basis_values):  # labels pushed apart so that none overlap
         y = max(basis_values[k], last + gap)
         ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
-                    fontsize=8, color="0.35", ha="right", va="bottom")
+                    fontsize=10, color="0.35", ha="right", va="bottom")
         last = y
 
 
@@ -52,7 +52,8 @@ def plot_transfer(result: TransferResult):
     right.set_ylabel("mixed value")
     left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
     right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
-    right.legend(loc="best", fontsize=8)
+    left.legend(loc="best", fontsize=10)
+    right.legend(loc="best", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -67,7 +68,7 @@ def plot_search(search, curves: dict[str, np.ndarray], eval_every: int, oracle_v
     ax.axhline(oracle_value, color="black", ls="--", lw=1, label="oracle $\\pi^*$")
     ax.set_xlabel("episodes of fine-tuning (one arm, no bandit)")
     ax.set_ylabel("mixed value")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -89,7 +90,8 @@ def plot_arm_choice(result: TransferResult):
 
 
 def plot_sensitivity(sens):
-    """Worse-arm share against the exploration scale c, one panel per tie rule."""
+    """Worse-arm share against the exploration scale (the ``scale`` of the index
+    ``H_k = V_k + sqrt(2 scale log(i) / T_k)``), one panel per tie rule."""
     use_style()
     ties = list(dict.fromkeys(sens["tie"]))
     fig, axes = plt.subplots(1, len(ties), figsize=(3.4 * len(ties), 3.2), sharey=True)
@@ -99,13 +101,12 @@ def plot_sensitivity(sens):
             ax.errorbar(d["scale"], d["share"], yerr=[d["share"] - d["lo"], d["hi"] - d["share"]],
                         marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
         ax.set_xscale("log")
-        ax.set_xlabel("$c$ in $f(i) = c \\log i$")
+        ax.set_xlabel("exploration scale")
         ax.set_title(f"ties: {tie}", fontsize=10)
+        ax.legend(fontsize=10)
     np.atleast_1d(axes)[0].set_ylabel("share of episodes on the worse arm")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.tight_layout()
     return fig
-
 
 
 def plot_oracle(candidates, online_steps: float | None = None, basis_values=None):
@@ -122,7 +123,7 @@ def plot_oracle(candidates, online_steps: float | None = None, basis_values=None
         ax.axvline(online_steps, color="tab:red", ls="--", lw=1, label="steps of one transfer trial")
     ax.set_xlabel("PPO steps (8 environments x 256 steps per update)")
     ax.set_ylabel("mixed value")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -145,7 +146,7 @@ def plot_deferred(d: dict):
                        label=f"cap binds until about {d['cap_binds_until']}")
         ax.set_xlabel("episode")
         ax.set_xscale("log")
-        ax.legend(fontsize=9, loc="upper right")
+        ax.legend(fontsize=10, loc="upper right")
     left.set_ylabel(f"share on a worse arm, per {w} episodes")
     right.set_ylabel("cumulative share on a worse arm")
     fig.tight_layout()
