@@ -220,6 +220,19 @@ def test_plot_deferred():
     assert len(fig.axes) == 2 and all(ax.get_legend() is not None and artists(ax) > 0 for ax in fig.axes)
 
 
+# ---- companion.tables: numbers for reading ---------------------------------------------
+
+def test_numbers_for_reading():
+    from companion import tables
+
+    assert [tables.figures(v) for v in (1874.3, 6.5, -0.6999999999999993, 0.01123, 10.0, 0.0)] == \
+        ["1,870", "6.5", "-0.7", "0.0112", "10", "0"]
+    shown = tables.sig(pd.DataFrame({"x": [np.float64(1 / 3), 2.0], "name": ["a", "b"]}))
+    assert shown["x"].tolist() == ["0.333", "2"] and shown["name"].tolist() == ["a", "b"]
+    html = tables.wrapped(pd.DataFrame({"meaning": ["w" * 80], "v": [0.123456]})).to_html()
+    assert "w" * 80 in html and "0.123" in html and "white-space: normal" in html
+
+
 # ---- every public figure function is tested ----------------------------------------------
 
 def _plotting_functions():

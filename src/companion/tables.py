@@ -21,11 +21,33 @@ def _value(v):
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
+def figures(v: float, digits: int = 3) -> str:
+    """``v`` to ``digits`` significant figures, in plain notation, trailing zeros dropped:
+    1874.3 -> "1,870", 6.5 -> "6.5", -0.6999999999999993 -> "-0.7", 0.01123 -> "0.0112"."""
+    v = float(v)
+    if not np.isfinite(v):
+        return "" if np.isnan(v) else str(v)
+    if v == 0:
+        return "0"
+    rounded = float(f"{v:.{digits}g}")
+    decimals = max(0, digits - 1 - int(np.floor(np.log10(abs(rounded)))))
+    text = f"{rounded:,.{decimals}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def sig(df, digits: int = 3):
+    """``df`` (a DataFrame, or a Series shown as one) with every float as text by
+    :func:`figures`, for reading."""
+    def text(v):
+        return figures(v, digits) if isinstance(v, (float, np.floating)) else v
+    return df.map(text) if isinstance(df, pd.DataFrame) else df.map(text).to_frame()
+
+
 def wrapped(df, digits: int = 3):
     """``df`` for reading: every cell's full text, wrapped within its column (never cut
     with "..."), and floats to ``digits`` significant figures (a pandas Styler)."""
-    fmt = {c: f"{{:.{digits}g}}" for c in df.columns if pd.api.types.is_float_dtype(df[c])}
-    return (df.style.format(fmt, na_rep="")
+    fmt = {c: (lambda v, d=digits: figures(v, d)) for c in df.columns if pd.api.types.is_float_dtype(df[c])}
+    return (df.style.format(fmt, na_rep="").set_table_attributes('class="dataframe"')
               .set_properties(**{"white-space": "normal", "text-align": "left"})
               .set_table_styles([{"selector": "th", "props": [("white-space", "normal")]}]))
 

@@ -151,7 +151,7 @@ def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float 
     model = example1(p0, accuracy)
     bounds = {"bound (3)": model.causal_bounds(v_min, v_max, expert_optimal=False),
               "bound (4)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
-    fig, ax = plt.subplots(figsize=(7.2, 3.4))
+    fig, ax = plt.subplots(figsize=(6.6, 3.4))
     plot_bounds(ax, bounds, model.interventional_means(), model.observational_means())
     holds = "holds" if model.expert_optimal() else "fails"
     ax.set_title(f"P(U=0) = {p0:.2f}, expert accuracy {accuracy:.2f}: the assumption of (4) {holds}",
@@ -210,4 +210,4 @@ def plot_cap_trace(ax: Axes, trace: dict[str, np.ndarray], upper: np.ndarray, ar
     ax.set_xlabel("round $t$")
     ax.set_ylabel("index")
     ax.set_title(label, fontsize=10)
-    ax.legend(loc="upper right")
+    ax.legend(loc="lower right")
