@@ -182,8 +182,10 @@ def test_draw_driven_has_a_legend_on_each_track():
 
 def test_plot_transfer_and_plot_arm_choice():
     result = synthetic_result()
-    fig = ptransfer.plot_transfer(result)
-    assert len(fig.axes) == 2 and all(ax.get_legend() is not None for ax in fig.axes)
+    for stacked in (False, True):
+        fig = ptransfer.plot_transfer(result, stacked=stacked)
+        assert len(fig.axes) == 2 and all(ax.get_legend() is not None for ax in fig.axes)
+        assert (fig.get_figwidth() <= 7) == stacked   # stacked: the width of the book's column
     fig = ptransfer.plot_arm_choice(result)
     assert artists(fig.axes[0]) > 0 and fig.axes[0].get_ylim()[1] <= 1.1
 
@@ -231,6 +233,15 @@ def test_numbers_for_reading():
     assert shown["x"].tolist() == ["0.333", "2"] and shown["name"].tolist() == ["a", "b"]
     html = tables.wrapped(pd.DataFrame({"meaning": ["w" * 80], "v": [0.123456]})).to_html()
     assert "w" * 80 in html and "0.123" in html and "white-space: normal" in html
+    assert "&lt;profile&gt;" in tables.wrapped(pd.DataFrame({"a": ["reference-<profile>.json"]})).to_html()
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class B:
+        steps: int
+        runs: tuple
+    frame = tables.budgets_frame({"stage": {"ci": B(1000, (1, 2)), "full": B(100_000, (2, 4))}})
+    assert frame.loc[("stage", "runs"), "full"] == "2, 4" and frame.loc[("stage", "steps"), "full"] == "100,000"
 
 
 # ---- every public figure function is tested ----------------------------------------------

@@ -6,6 +6,8 @@ rebuilds nothing.
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pandas as pd
 
@@ -15,10 +17,13 @@ from .paper import PAPER_TABLE2
 
 
 def _value(v):
-    """A constant as the table shows it: tuples joined, numbers to four significant figures."""
+    """A constant or budget as a table shows it: tuples (one entry per track) joined,
+    floats to four significant figures, integers with thousands separated."""
     if isinstance(v, tuple):
-        return ", ".join(f"{x:.4g}" for x in v)
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+        return ", ".join(_value(x) for x in v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v)
 
 
 def figures(v: float, digits: int = 3) -> str:
@@ -27,7 +32,7 @@ def figures(v: float, digits: int = 3) -> str:
     v = float(v)
     if not np.isfinite(v):
         return "" if np.isnan(v) else str(v)
-    if v == 0:
+    if abs(v) < 1e-9:   # zero, or the rounding noise of an exact computation
         return "0"
     rounded = float(f"{v:.{digits}g}")
     decimals = max(0, digits - 1 - int(np.floor(np.log10(abs(rounded)))))
@@ -45,17 +50,30 @@ def sig(df, digits: int = 3):
 
 def wrapped(df, digits: int = 3):
     """``df`` for reading: every cell's full text, wrapped within its column (never cut
-    with "..."), and floats to ``digits`` significant figures (a pandas Styler)."""
-    fmt = {c: (lambda v, d=digits: figures(v, d)) for c in df.columns if pd.api.types.is_float_dtype(df[c])}
-    return (df.style.format(fmt, na_rep="").set_table_attributes('class="dataframe"')
+    with "..."), headers and row names broken only between words, and floats by
+    :func:`figures` (a pandas Styler)."""
+    def text(v):
+        return figures(v, digits) if isinstance(v, (float, np.floating)) else v
+    th = [("white-space", "normal"), ("overflow-wrap", "normal"), ("text-align", "left")]
+    return (df.style.format(text, na_rep="", escape="html").set_table_attributes('class="dataframe"')
+              .format_index(escape="html", axis=0).format_index(escape="html", axis=1)
               .set_properties(**{"white-space": "normal", "text-align": "left"})
-              .set_table_styles([{"selector": "th", "props": [("white-space", "normal")]}]))
+              .set_table_styles([{"selector": "th", "props": th}]))
 
 
 def constants_frame():
     """Every constant of the environment: name, value, meaning, origin (a DataFrame)."""
     rows = [(n, _value(getattr(racing, n)), m, o) for n, (m, o) in racing.CONSTANTS.items()]
     return pd.DataFrame(rows, columns=["constant", "value", "meaning", "from"]).set_index("constant")
+
+
+def budgets_frame(budgets: dict[str, dict]):
+    """Every budget of every stage, one column per profile: ``budgets`` maps a stage's
+    name to its ``BUDGETS`` (profile -> dataclass instance). A DataFrame indexed by
+    (stage, budget)."""
+    rows = [{"stage": stage, "budget": field, **{p: _value(asdict(inst)[field]) for p, inst in per_profile.items()}}
+            for stage, per_profile in budgets.items() for field in asdict(next(iter(per_profile.values())))]
+    return pd.DataFrame(rows).set_index(["stage", "budget"])
 
 
 def observation_frame(obs: np.ndarray | None = None):

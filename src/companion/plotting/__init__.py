@@ -118,10 +118,11 @@ def plot_observed_vs_interventional(ax: Axes, model) -> None:
 
 
 def plot_bounds(ax: Axes, bounds: dict[str, tuple[np.ndarray, np.ndarray]], truth: np.ndarray,
-                observed: np.ndarray | None = None) -> None:
+                observed: np.ndarray | None = None, names: Sequence[str] | None = None) -> None:
     """Each named ``(lower, upper)`` as an interval per arm, beside the true ``E[V|do(mu_k)]``.
 
-    A true value outside an interval is drawn as a red cross on that interval.
+    A true value outside an interval is drawn as a red cross on that interval. ``names``
+    labels the arms (default ``mu_0, mu_1, ...``).
     """
     truth = np.asarray(truth, dtype=float)
     K, n = truth.size, len(bounds)
@@ -133,11 +134,11 @@ def plot_bounds(ax: Axes, bounds: dict[str, tuple[np.ndarray, np.ndarray]], trut
         ax.scatter(x[bad], truth[bad], marker="x", s=60, color="red", zorder=4,
                    label="true value outside" if bad.any() else None)
     ax.hlines(truth, np.arange(K) - 0.32, np.arange(K) + 0.32, color=COLORS["oracle"], lw=2,
-              label="$E[V\\mid do(\\mu_k)]$")
+              label="true effect")
     if observed is not None:
         ax.scatter(np.arange(K), observed, marker="o", facecolor="white",
-                   edgecolor=COLORS["observational"], zorder=3, label="$E[V\\mid \\mu_k]$")
-    ax.set_xticks(np.arange(K), [f"$\\mu_{k}$" for k in range(K)])
+                   edgecolor=COLORS["observational"], zorder=3, label="observed mean")
+    ax.set_xticks(np.arange(K), list(names) if names is not None else [f"$\\mu_{k}$" for k in range(K)])
     ax.set_xlim(-0.6, K - 0.4)
     ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5))
 
@@ -152,7 +153,8 @@ def example1_bounds_figure(p0: float = 0.5, accuracy: float = 0.9, v_min: float 
     bounds = {"bound (3)": model.causal_bounds(v_min, v_max, expert_optimal=False),
               "bound (4)": model.causal_bounds(v_min, v_max, expert_optimal=True)}
     fig, ax = plt.subplots(figsize=(6.6, 3.4))
-    plot_bounds(ax, bounds, model.interventional_means(), model.observational_means())
+    plot_bounds(ax, bounds, model.interventional_means(), model.observational_means(),
+                names=[f"a={a}" for a in range(model.n_arms)])
     holds = "holds" if model.expert_optimal() else "fails"
     ax.set_title(f"P(U=0) = {p0:.2f}, expert accuracy {accuracy:.2f}: the assumption of (4) {holds}",
                  fontsize=10)

@@ -99,5 +99,6 @@ def draw_driven(axes, policies: dict, episodes: int = 3, seed: int = 0, env_id: 
         for (name, pol), col in zip(policies.items(), colors):
             eps = [rollout(env, driver(pol, seed + i), seed + i, context=u) for i in range(episodes)]
             draw_track(ax, u, eps, color=col, alpha=0.8)
-    for ax in axes:
-        ax.legend([Line2D([], [], color=c) for c in colors], list(policies), loc="lower right")
+    for ax in axes:   # under each track, clear of the drawing
+        ax.legend([Line2D([], [], color=c) for c in colors], list(policies), loc="upper center",
+                  bbox_to_anchor=(0.5, 0.0))

@@ -33,10 +33,15 @@ def _reference_lines(ax, result: TransferResult) -> None:
     _basis_lines(ax, result.basis_values)
 
 
-def plot_transfer(result: TransferResult):
-    """Fig. 2b's analogue: per-episode return (smoothed) and evaluated output policy."""
+def plot_transfer(result: TransferResult, stacked: bool = False):
+    """Fig. 2b's analogue: per-episode return (smoothed; left, or top if ``stacked``) and
+    evaluated output policy (right, or bottom). ``stacked`` draws the panels one above the
+    other at the width of the book's column, where every font is shown at 10 pt."""
     use_style()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
+    if stacked:
+        fig, (left, right) = plt.subplots(2, 1, figsize=(6.8, 7.0), sharex=True)
+    else:
+        fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
     x = np.arange(1, result.episodes + 1)
     for m in METHODS:
         r = result.runs[m]
@@ -94,8 +99,13 @@ def plot_sensitivity(sens):
     ``H_k = V_k + sqrt(2 scale log(i) / T_k)``), one panel per tie rule."""
     use_style()
     ties = list(dict.fromkeys(sens["tie"]))
-    fig, axes = plt.subplots(1, len(ties), figsize=(3.4 * len(ties), 3.2), sharey=True)
-    for ax, tie in zip(np.atleast_1d(axes), ties):
+    cols = min(2, len(ties))
+    rows = -(-len(ties) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.8, 3.2 * rows), sharey=True, squeeze=False)
+    for ax in axes.ravel()[len(ties):]:
+        ax.set_visible(False)
+    axes = axes.ravel()[:len(ties)]
+    for ax, tie in zip(axes, ties):
         for m in ("causal_ucb", "ucb"):
             d = sens[(sens["tie"] == tie) & (sens["method"] == m)]
             ax.errorbar(d["scale"], d["share"], yerr=[d["share"] - d["lo"], d["hi"] - d["share"]],
@@ -130,16 +140,16 @@ def plot_oracle(candidates, online_steps: float | None = None, basis_values=None
 
 def plot_deferred(d: dict):
     """The cap postpones exploration: Algorithm 1's and UCB's share of episodes on a worse
-    arm per window (left) and cumulatively (right), on frozen arms over a long horizon,
+    arm per window (top) and cumulatively (bottom), on frozen arms over a long horizon,
     with the headline horizon and the episode until which the cap binds marked."""
     use_style()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.8, 7.0), sharex=True)
     w, E = d["window"], d["episodes"]
     starts = np.arange(0, E, w) + w / 2
     for m in ("causal_ucb", "ucb"):
-        mean_band(left, starts, d[m]["window_share"], label=LABELS[m], color=COLORS[m])
-        mean_band(right, np.arange(1, E + 1), d[m]["cumulative"], label=LABELS[m], color=COLORS[m])
-    for ax in (left, right):
+        mean_band(top, starts, d[m]["window_share"], label=LABELS[m], color=COLORS[m])
+        mean_band(bottom, np.arange(1, E + 1), d[m]["cumulative"], label=LABELS[m], color=COLORS[m])
+    for ax in (top, bottom):
         ax.axvline(d["headline"], color="0.3", ls=":", lw=1, label=f"headline horizon ({d['headline']})")
         if d["cap_binds_until"] < E:
             ax.axvline(d["cap_binds_until"], color=COLORS["causal_ucb"], ls="--", lw=1,
@@ -147,7 +157,7 @@ def plot_deferred(d: dict):
         ax.set_xlabel("episode")
         ax.set_xscale("log")
         ax.legend(fontsize=10, loc="upper right")
-    left.set_ylabel(f"share on a worse arm, per {w} episodes")
-    right.set_ylabel("cumulative share on a worse arm")
+    top.set_ylabel(f"share on a worse arm, per {w} episodes")
+    bottom.set_ylabel("cumulative share on a worse arm")
     fig.tight_layout()
     return fig
