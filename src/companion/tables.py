@@ -90,7 +90,7 @@ def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
     rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
              "mean return V": s["return"], "SE of the mean": s["se"], "finish rate": s["finish_rate"],
              "mean steps": s["steps"], "mean contact steps": s["contacts"]} for (name, u), s in stats.items()]
-    return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
+    return pd.DataFrame(rows).set_index(["driver", "track"])
 
 
 def runs_frame(bundle):
@@ -100,7 +100,7 @@ def runs_frame(bundle):
              "mean return V, greedy actions": r["greedy_mean_return"],
              "mean steps, greedy actions": r["greedy_mean_steps"]}
             for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
-    return pd.DataFrame(rows).set_index(["expert", "seed"]).round(3)
+    return pd.DataFrame(rows).set_index(["expert", "seed"])
 
 
 def table2_frame(t, paper: bool = True):
