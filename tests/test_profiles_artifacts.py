@@ -126,3 +126,46 @@ def test_build_time_excludes_upstream_builds(cache):
     artifacts.cached("down", {"a": 3}, downstream, load)
     up, down = artifacts.inventory("up")[0], artifacts.inventory("down")[0]
     assert up["build_seconds"] >= 0.3 and down["build_seconds"] < 0.2
+
+
+def test_progress_switch(monkeypatch):
+    from companion.display import show_progress
+
+    monkeypatch.delenv("COMPANION_PROGRESS", raising=False)
+    assert show_progress() is True            # a terminal or a live kernel: bars
+    monkeypatch.setenv("COMPANION_PROGRESS", "0")
+    assert show_progress() is False           # make book, make test
+    assert show_progress(True) is True        # an explicit flag wins
+
+
+ENTRY_POINTS = ("companion.results.run_experiment", "companion.search.finetune_search")
+"""what chapters call to run the racing experiment: they resolve the switch"""
+
+
+def test_entry_points_follow_the_switch(monkeypatch):
+    import importlib
+    import inspect
+
+    for path in ENTRY_POINTS:
+        module, name = path.rsplit(".", 1)
+        fn = getattr(importlib.import_module(module), name)
+        assert inspect.signature(fn).parameters["progress"].default is None, path
+        assert "show_progress(progress)" in inspect.getsource(fn), path
+
+
+def test_no_stage_draws_bars_by_default_below_the_entry_points():
+    """The cached stages keep a fixed default; those that default to True are reached
+    from the chapters only through an entry point (or with progress passed)."""
+    import inspect
+
+    from companion import oracle, transfer
+
+    for fn in (oracle.load_oracle, transfer.run_trials):
+        assert inspect.signature(fn).parameters["progress"].default is True
+    for chapter in sorted((artifacts.REPO / "notebooks").glob("*.md")) + [artifacts.REPO / "book" / "intro.md"]:
+        text = chapter.read_text()
+        assert "transfer.run_trials(" not in text, chapter.name
+        for call in ("oracle.load_oracle(",):
+            for line in text.splitlines():
+                if call in line and "progress" not in line and "def " not in line and "`" not in line:
+                    raise AssertionError(f"{chapter.name}: {line.strip()} draws bars when it builds")

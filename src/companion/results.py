@@ -16,6 +16,7 @@ import pandas as pd
 
 from . import claims as cl
 from .claims import mean_ci
+from .display import show_progress
 from .oracle import load_oracle
 from .profiles import current, select
 from .replay import sensitivity
@@ -154,7 +155,7 @@ class TransferResult:
         return pd.DataFrame(rows, index=[f"U={u}" for u in range(len(next(iter(rows.values()))))]).T
 
     def to_json(self) -> dict:
-        """The --json document (see the issue): returns and arms per trial, per method."""
+        """The ``transfer --json`` document: returns, arms and evaluations per trial, per method."""
         methods = {m: {k: self.runs[m][k].tolist() for k in ("returns", "arms", "evals")} for m in METHODS}
         return {"profile": self.profile, "episodes": self.episodes, "trials": self.trials,
                 "best_arm": self.best_arm, "oracle_value": self.oracle_value,
@@ -172,9 +173,9 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
 
 
 def run_experiment(profile: str | None = None, jobs: int | None = None, scheduler: str | None = None,
-                   progress: bool = True, sensitivity_study: bool = True) -> TransferResult:
+                   progress: bool | None = None, sensitivity_study: bool = True) -> TransferResult:
     """The whole racing experiment at the profile's budgets (everything cached)."""
-    profile = current(profile)
+    profile, progress = current(profile), show_progress(progress)
     budget = select(BUDGETS, profile)
     setup = racing_setup(profile)
     _, oracle_value = load_oracle(profile, progress, jobs)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .claims import mean_ci
+from .display import show_progress
 from .finetune import Finetune
 from .oracle import load_oracle
 from .profiles import current, select
@@ -34,14 +35,14 @@ pi_BC; and SB3's own PPO settings on SB3-sized batches (the headline scheme)."""
 
 
 def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int | None = None,
-                    schemes: dict[str, Finetune] | None = None, progress: bool = True):
+                    schemes: dict[str, Finetune] | None = None, progress: bool | None = None):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
 
     Trials ``100..100+seeds-1``: not the headline trials' seeds. :returns: a DataFrame
     per scheme (start value, final value and its CI, gap to the oracle closed) and the
     evaluation curves, ``{name: (trials, checkpoints)}``.
     """
-    profile = current(profile)
+    profile, progress = current(profile), show_progress(progress)
     base = racing_setup(profile)
     ref = reference(base, select(BUDGETS, profile).pool_per_context)
     _, oracle_value = load_oracle(profile, progress)

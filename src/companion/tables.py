@@ -6,6 +6,8 @@ rebuilds nothing.
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pandas as pd
 
@@ -15,14 +17,63 @@ from .paper import PAPER_TABLE2
 
 
 def _value(v):
-    """A constant as the table shows it: tuples joined, floats as they are."""
-    return ", ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else v
+    """A constant or budget as a table shows it: tuples (one entry per track) joined,
+    floats to four significant figures, integers with thousands separated."""
+    if isinstance(v, tuple):
+        return ", ".join(_value(x) for x in v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v)
+
+
+def figures(v: float, digits: int = 3) -> str:
+    """``v`` to ``digits`` significant figures, in plain notation, trailing zeros dropped:
+    1874.3 -> "1,870", 6.5 -> "6.5", -0.6999999999999993 -> "-0.7", 0.01123 -> "0.0112"."""
+    v = float(v)
+    if not np.isfinite(v):
+        return "" if np.isnan(v) else str(v)
+    if abs(v) < 1e-9:   # zero, or the rounding noise of an exact computation
+        return "0"
+    rounded = float(f"{v:.{digits}g}")
+    decimals = max(0, digits - 1 - int(np.floor(np.log10(abs(rounded)))))
+    text = f"{rounded:,.{decimals}f}"
+    return text.rstrip("0").rstrip(".") if "." in text else text
+
+
+def sig(df, digits: int = 3):
+    """``df`` (a DataFrame, or a Series shown as one) with every float as text by
+    :func:`figures`, for reading."""
+    def text(v):
+        return figures(v, digits) if isinstance(v, (float, np.floating)) else v
+    return df.map(text) if isinstance(df, pd.DataFrame) else df.map(text).to_frame()
+
+
+def wrapped(df, digits: int = 3):
+    """``df`` for reading: every cell's full text, wrapped within its column (never cut
+    with "..."), headers and row names broken only between words, and floats by
+    :func:`figures` (a pandas Styler)."""
+    def text(v):
+        return figures(v, digits) if isinstance(v, (float, np.floating)) else v
+    th = [("white-space", "normal"), ("overflow-wrap", "normal"), ("text-align", "left")]
+    return (df.style.format(text, na_rep="", escape="html").set_table_attributes('class="dataframe"')
+              .format_index(escape="html", axis=0).format_index(escape="html", axis=1)
+              .set_properties(**{"white-space": "normal", "text-align": "left"})
+              .set_table_styles([{"selector": "th", "props": th}]))
 
 
 def constants_frame():
     """Every constant of the environment: name, value, meaning, origin (a DataFrame)."""
     rows = [(n, _value(getattr(racing, n)), m, o) for n, (m, o) in racing.CONSTANTS.items()]
     return pd.DataFrame(rows, columns=["constant", "value", "meaning", "from"]).set_index("constant")
+
+
+def budgets_frame(budgets: dict[str, dict]):
+    """Every budget of every stage, one column per profile: ``budgets`` maps a stage's
+    name to its ``BUDGETS`` (profile -> dataclass instance). A DataFrame indexed by
+    (stage, budget)."""
+    rows = [{"stage": stage, "budget": field, **{p: _value(asdict(inst)[field]) for p, inst in per_profile.items()}}
+            for stage, per_profile in budgets.items() for field in asdict(next(iter(per_profile.values())))]
+    return pd.DataFrame(rows).set_index(["stage", "budget"])
 
 
 def observation_frame(obs: np.ndarray | None = None):
@@ -37,18 +88,19 @@ def observation_frame(obs: np.ndarray | None = None):
 def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
     """One row per (driver, track) of :func:`evaluate` results (a DataFrame)."""
     rows = [{"driver": name, "track": f"U={u} ({'straight' if u == 0 else 'curved'})",
-             "mean V": s["return"], "se": s["se"], "finish rate": s["finish_rate"],
-             "steps": s["steps"], "contact steps": s["contacts"]} for (name, u), s in stats.items()]
-    return pd.DataFrame(rows).set_index(["driver", "track"]).round(3)
+             "mean return V": s["return"], "SE of the mean": s["se"], "finish rate": s["finish_rate"],
+             "mean steps": s["steps"], "mean contact steps": s["contacts"]} for (name, u), s in stats.items()]
+    return pd.DataFrame(rows).set_index(["driver", "track"])
 
 
 def runs_frame(bundle):
     """Every PPO run of both experts on its own track, the chosen ones marked (a DataFrame)."""
-    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": j == bundle.chosen[u],
-             "finish rate": r["finish_rate"], "mean V": r["mean_return"], "mean steps": r["mean_steps"],
-             "mean V, greedy": r["greedy_mean_return"], "mean steps, greedy": r["greedy_mean_steps"]}
+    rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": "yes" if j == bundle.chosen[u] else "",
+             "finish rate": r["finish_rate"], "mean return V": r["mean_return"], "mean steps": r["mean_steps"],
+             "mean return V, greedy actions": r["greedy_mean_return"],
+             "mean steps, greedy actions": r["greedy_mean_steps"]}
             for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
-    return pd.DataFrame(rows).set_index(["expert", "seed"]).round(3)
+    return pd.DataFrame(rows).set_index(["expert", "seed"])
 
 
 def table2_frame(t, paper: bool = True):

@@ -23,7 +23,7 @@ def _basis_lines(ax, basis_values) -> None:
     for k in np.argsort(basis_values):  # labels pushed apart so that none overlap
         y = max(basis_values[k], last + gap)
         ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
-                    fontsize=8, color="0.35", ha="right", va="bottom")
+                    fontsize=10, color="0.35", ha="right", va="bottom")
         last = y
 
 
@@ -33,10 +33,15 @@ def _reference_lines(ax, result: TransferResult) -> None:
     _basis_lines(ax, result.basis_values)
 
 
-def plot_transfer(result: TransferResult):
-    """Fig. 2b's analogue: per-episode return (smoothed) and evaluated output policy."""
+def plot_transfer(result: TransferResult, stacked: bool = False):
+    """Fig. 2b's analogue: per-episode return (smoothed; left, or top if ``stacked``) and
+    evaluated output policy (right, or bottom). ``stacked`` draws the panels one above the
+    other at the width of the book's column, where every font is shown at 10 pt."""
     use_style()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
+    if stacked:
+        fig, (left, right) = plt.subplots(2, 1, figsize=(6.8, 7.0), sharex=True)
+    else:
+        fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
     x = np.arange(1, result.episodes + 1)
     for m in METHODS:
         r = result.runs[m]
@@ -52,7 +57,8 @@ def plot_transfer(result: TransferResult):
     right.set_ylabel("mixed value")
     left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
     right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
-    right.legend(loc="best", fontsize=8)
+    left.legend(loc="best", fontsize=10)
+    right.legend(loc="best", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -67,7 +73,7 @@ def plot_search(search, curves: dict[str, np.ndarray], eval_every: int, oracle_v
     ax.axhline(oracle_value, color="black", ls="--", lw=1, label="oracle $\\pi^*$")
     ax.set_xlabel("episodes of fine-tuning (one arm, no bandit)")
     ax.set_ylabel("mixed value")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -89,23 +95,28 @@ def plot_arm_choice(result: TransferResult):
 
 
 def plot_sensitivity(sens):
-    """Worse-arm share against the exploration scale c, one panel per tie rule."""
+    """Worse-arm share against the exploration scale (the ``scale`` of the index
+    ``H_k = V_k + sqrt(2 scale log(i) / T_k)``), one panel per tie rule."""
     use_style()
     ties = list(dict.fromkeys(sens["tie"]))
-    fig, axes = plt.subplots(1, len(ties), figsize=(3.4 * len(ties), 3.2), sharey=True)
-    for ax, tie in zip(np.atleast_1d(axes), ties):
+    cols = min(2, len(ties))
+    rows = -(-len(ties) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.8, 3.2 * rows), sharey=True, squeeze=False)
+    for ax in axes.ravel()[len(ties):]:
+        ax.set_visible(False)
+    axes = axes.ravel()[:len(ties)]
+    for ax, tie in zip(axes, ties):
         for m in ("causal_ucb", "ucb"):
             d = sens[(sens["tie"] == tie) & (sens["method"] == m)]
             ax.errorbar(d["scale"], d["share"], yerr=[d["share"] - d["lo"], d["hi"] - d["share"]],
                         marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
         ax.set_xscale("log")
-        ax.set_xlabel("$c$ in $f(i) = c \\log i$")
+        ax.set_xlabel("exploration scale")
         ax.set_title(f"ties: {tie}", fontsize=10)
+        ax.legend(fontsize=10)
     np.atleast_1d(axes)[0].set_ylabel("share of episodes on the worse arm")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
     fig.tight_layout()
     return fig
-
 
 
 def plot_oracle(candidates, online_steps: float | None = None, basis_values=None):
@@ -122,31 +133,31 @@ def plot_oracle(candidates, online_steps: float | None = None, basis_values=None
         ax.axvline(online_steps, color="tab:red", ls="--", lw=1, label="steps of one transfer trial")
     ax.set_xlabel("PPO steps (8 environments x 256 steps per update)")
     ax.set_ylabel("mixed value")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=10)
     fig.tight_layout()
     return fig
 
 
 def plot_deferred(d: dict):
     """The cap postpones exploration: Algorithm 1's and UCB's share of episodes on a worse
-    arm per window (left) and cumulatively (right), on frozen arms over a long horizon,
+    arm per window (top) and cumulatively (bottom), on frozen arms over a long horizon,
     with the headline horizon and the episode until which the cap binds marked."""
     use_style()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.8))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.8, 7.0), sharex=True)
     w, E = d["window"], d["episodes"]
     starts = np.arange(0, E, w) + w / 2
     for m in ("causal_ucb", "ucb"):
-        mean_band(left, starts, d[m]["window_share"], label=LABELS[m], color=COLORS[m])
-        mean_band(right, np.arange(1, E + 1), d[m]["cumulative"], label=LABELS[m], color=COLORS[m])
-    for ax in (left, right):
+        mean_band(top, starts, d[m]["window_share"], label=LABELS[m], color=COLORS[m])
+        mean_band(bottom, np.arange(1, E + 1), d[m]["cumulative"], label=LABELS[m], color=COLORS[m])
+    for ax in (top, bottom):
         ax.axvline(d["headline"], color="0.3", ls=":", lw=1, label=f"headline horizon ({d['headline']})")
         if d["cap_binds_until"] < E:
             ax.axvline(d["cap_binds_until"], color=COLORS["causal_ucb"], ls="--", lw=1,
                        label=f"cap binds until about {d['cap_binds_until']}")
         ax.set_xlabel("episode")
         ax.set_xscale("log")
-        ax.legend(fontsize=9, loc="upper right")
-    left.set_ylabel(f"share on a worse arm, per {w} episodes")
-    right.set_ylabel("cumulative share on a worse arm")
+        ax.legend(fontsize=10, loc="upper right")
+    top.set_ylabel(f"share on a worse arm, per {w} episodes")
+    bottom.set_ylabel("cumulative share on a worse arm")
     fig.tight_layout()
     return fig
