@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import (artifacts, bandit, basis, bounds, claims, cli, drivers, errata, experts, finetune,  # noqa: F401
-               oracle, paper, plotting, profiles, racing, reference, replay, results, rollout, search, study,
-               table2, tables, transfer, ucb)
+from . import (artifacts, bandit, basis, bounds, claims, cli, display, drivers, errata, experts,  # noqa: F401
+               finetune, headroom, oracle, paper, plotting, profiles, racemap, racing, reference, replay, results,
+               rollout, search, study, table2, tables, transfer, ucb)
 
 from .bandit import example1
 from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
@@ -90,12 +90,15 @@ LAYOUT = {
     "replay": ("idea", "Algorithm 1 (frozen arms)", "07_transfer"),
     "claims": ("idea", "Fig. 2b's claims", "07_transfer"),
     "results": ("idea", "Fig. 2b", "07_transfer"),
-    "study": ("idea", "beyond the paper", "08_when_bounds_help"),
+    "study": ("idea", "beyond the paper: the bandit map", "08_when_bounds_help"),
+    "racemap": ("idea", "beyond the paper: the racing map", "08_when_bounds_help"),
+    "headroom": ("idea", "beyond the paper: references for pi*", "08_when_bounds_help"),
     "errata": ("idea", "Algorithm 1, Theorem 1 as printed", "09_errata"),
     "paper": ("idea", "the printed numbers", "10_reproduce"),
     "rollout": ("pipeline", "Sec. 2.2 (the return V)", "05_experts"),
     "artifacts": ("pipeline", "-", "10_reproduce"),
     "profiles": ("pipeline", "-", "10_reproduce"),
+    "display": ("pipeline", "-", "10_reproduce"),
     "cli": ("presentation", "-", "10_reproduce"),
     "tables": ("presentation", "-", "every chapter"),
     "plotting": ("presentation", "-", "every chapter"),
