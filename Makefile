@@ -30,8 +30,8 @@ $(STAMP): environment.lock pyproject.toml
 book: $(STAMP)
 	@start=$$(date +%s); \
 	digest=$$(find src/companion -name '*.py' | sort | xargs cat environment.lock | sha256sum | cut -c1-16); \
-	if [ -f _build/.src-digest ] && [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
-	  echo "make book: src/companion or environment.lock changed since the last build: every chapter is re-executed"; \
+	if [ ! -f _build/.src-digest ] || [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
+	  echo "make book: src/companion or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
