@@ -63,6 +63,15 @@ def plot_transfer(result: TransferResult, stacked: bool = False):
     return fig
 
 
+def _finish(fig, ax, xlabel: str, ylabel: str = "mixed value"):
+    """Axis labels, the legend, a tight layout: the last steps of a one-panel figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def plot_search(search, curves: dict[str, np.ndarray], eval_every: int, oracle_value: float):
     """Mean evaluation curve of each fine-tuning scheme of :func:`finetune_search`."""
     use_style()
@@ -71,11 +80,7 @@ def plot_search(search, curves: dict[str, np.ndarray], eval_every: int, oracle_v
         ax.plot(eval_every * np.arange(1, c.shape[1] + 1), c.mean(axis=0), marker="o", ms=3, label=name)
     ax.axhline(search["start"].iloc[0], color="0.45", ls=":", label="best basis policy at start")
     ax.axhline(oracle_value, color="black", ls="--", lw=1, label="oracle $\\pi^*$")
-    ax.set_xlabel("episodes of fine-tuning (one arm, no bandit)")
-    ax.set_ylabel("mixed value")
-    ax.legend(fontsize=10)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, ax, "episodes of fine-tuning (one arm, no bandit)")
 
 
 def plot_arm_choice(result: TransferResult):
@@ -131,11 +136,7 @@ def plot_oracle(candidates, online_steps: float | None = None, basis_values=None
         _basis_lines(ax, basis_values)
     if online_steps is not None:
         ax.axvline(online_steps, color="tab:red", ls="--", lw=1, label="steps of one transfer trial")
-    ax.set_xlabel("PPO steps (8 environments x 256 steps per update)")
-    ax.set_ylabel("mixed value")
-    ax.legend(fontsize=10)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, ax, "PPO steps (8 environments x 256 steps per update)")
 
 
 def plot_deferred(d: dict):
