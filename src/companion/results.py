@@ -133,7 +133,7 @@ class TransferResult:
         out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - max_k start(mu_k)",
                                    a["final"] - self.basis_values.max(), ">0", unit="return"))
         if self.gap > 0:
-            out.append(cl.one_sample_claim("closes half the gap to the oracle", "closure fraction - 0.5",
+            out.append(cl.one_sample_claim("closes half the gap to the oracle", "closure fraction (against 0.5)",
                                            a["closure"], ">0", threshold=0.5, unit="fraction of the gap"))
         return cl.adjust(out)
 
