@@ -10,8 +10,11 @@ in ``_sources/`` and names it in ``ipynb_source``, which the theme's menu then l
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
+
+import jupytext
+import nbformat
+from jupyter_cache import get_cache
 
 
 def _offer_notebook(app, pagename, templatename, context, doctree):
@@ -22,8 +25,24 @@ def _offer_notebook(app, pagename, templatename, context, doctree):
         return
     target = Path(app.outdir) / "_sources" / f"{pagename}.ipynb"
     target.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(executed, target)
+    nb = nbformat.read(executed, as_version=4)
+    if not any(c.get("outputs") for c in nb.cells if c.cell_type == "code"):
+        nb = _from_cache(app, pagename) or nb   # taken from the execution cache: outputs live there
+    nbformat.write(nb, target)
     context["ipynb_source"] = f"{pagename}.ipynb"
+
+
+def _from_cache(app, pagename):
+    """The page's notebook with the outputs of its jupyter-cache record, if it has one."""
+    path = app.config.nb_execution_cache_path or str(Path(app.outdir).parent / ".jupyter_cache")
+    source = Path(app.srcdir) / f"{pagename}.md"
+    if not (Path(path).is_dir() and source.is_file()):
+        return None
+    try:
+        _, nb = get_cache(path).merge_match_into_notebook(jupytext.read(source))
+    except KeyError:   # no record matches this notebook's code
+        return None
+    return nb
 
 
 def setup(app):
