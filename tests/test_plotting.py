@@ -145,10 +145,15 @@ def test_plot_table2():
     t = SimpleNamespace(p=np.array([0.7, 0.3]), lower=np.array([-1.0, -2.0]), upper=np.array([0.4, 0.4]),
                         lower2=np.array([-1.0, -2.0]), upper2=np.array([0.6, 0.9]),
                         empirical_mean=np.array([0.48, 0.24]), true_value=np.array([-0.1, 0.2]),
-                        true_value_se=np.array([0.02, 0.01]))
+                        true_value_se=np.array([0.02, 0.01]), expert_value=np.array([-0.12, 0.22]),
+                        expert_value_se=np.array([0.02, 0.01]))
     fig, ax = plt.subplots()
     pbasis.plot_table2(ax, t)
     assert len(ax.get_xticks()) == k and artists(ax) > 0 and ax.get_legend() is not None
+    fig, ax = plt.subplots()
+    pbasis.plot_table2(ax, t, zoom=True, legend=False)
+    lo, hi = ax.get_ylim()
+    assert -1.0 < lo < -0.12 and 0.48 < hi < 0.6 and ax.get_legend() is None   # the lower bounds run off it
 
 
 # ---- companion.plotting.racing -----------------------------------------------------------
