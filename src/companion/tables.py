@@ -203,9 +203,10 @@ def racing_map_frame(cells):
     for c in cells:
         r = rows.setdefault(c["p_context"], {})
         g, b = c["greedy_arm"], c["best_arm"]
-        r.update({"K": c["k"], "h = E[V]": c["h"], "l_k": ", ".join(f"{x:.3f}" for x in c["lower"]),
-                  "looks best: E[V|mu]": c["empirical_mean"][g], "its E[V|do(mu)]": c["true_value"][g],
-                  "best E[V|do(mu)]": c["true_value"][b], "trap": c["trap"]})
+        r.update({"K": c["k"], "h = E[V]": figures(c["h"]), "l_k": ", ".join(figures(x) for x in c["lower"]),
+                  "looks best: E[V|mu]": figures(c["empirical_mean"][g]),
+                  "its E[V|do(mu)]": figures(c["true_value"][g]),
+                  "best E[V|do(mu)]": figures(c["true_value"][b]), "trap": "yes" if c["trap"] else "no"})
         r[{"worse_share": "worse-arm share, Alg. 1 - UCB", "regret": "regret, Alg. 1 - UCB"}[c["measure"]]] = \
             _interval(c["estimate"], c["lo"], c["hi"])
     frame = pd.DataFrame(rows).T
@@ -216,7 +217,8 @@ def racing_map_frame(cells):
 def references_frame(refs, line: str | None = None):
     """The headroom references: mixed value with its 95% interval and the value per track."""
     out = pd.DataFrame({name: {"mixed value [95%]": _interval(r["value"], r.get("lo", np.nan), r.get("hi", np.nan)),
-                               "straight (U=0)": r.get("U=0", np.nan), "curved (U=1)": r.get("U=1", np.nan),
+                               "straight (U=0)": figures(r.get("U=0", np.nan)),
+                               "curved (U=1)": figures(r.get("U=1", np.nan)),
                                "episodes per track": r.get("n", 0) or "",
                                "reference line": "yes" if name == line else ""} for name, r in refs.items()}).T
     return out
