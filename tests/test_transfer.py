@@ -239,10 +239,11 @@ def test_closure_is_undefined_when_the_oracle_is_no_better():
     assert "closes half the gap to the oracle" not in {c.name for c in res.claim_list()}   # untestable
 
 
-def test_compact_table_keeps_every_statistic():
+def test_transfer_frame_keeps_every_statistic():
     table = synthetic_result().table()
-    c = tables.compact(table)
-    assert "final return lo" not in c.columns and "spread" in c.columns
+    c = tables.transfer_frame(table)
+    stats = [col for col in table.columns if not col.endswith((" lo", " hi"))]
+    assert len(c.columns) == len(stats) and "spread across trials" in c.columns
     m, lo, hi = table.loc["ucb", ["final return", "final return lo", "final return hi"]]
-    assert c.loc["ucb", "final return"] == f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
-    assert c.loc["direct_imitation", "share on worse arm"] == ""
+    assert c.loc["UCB without bounds", "final value"] == tables.interval(m, lo, hi)
+    assert c.loc["direct imitation", "share of episodes on a worse arm"] == ""

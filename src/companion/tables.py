@@ -40,6 +40,12 @@ def figures(v: float, digits: int = 3) -> str:
     return text.rstrip("0").rstrip(".") if "." in text else text
 
 
+def interval(m: float, lo: float, hi: float, digits: int = 3) -> str:
+    """"m [lo, hi]" by :func:`figures`; just ``m`` when there is no interval."""
+    return f"{figures(m, digits)} [{figures(lo, digits)}, {figures(hi, digits)}]" if np.isfinite(lo) \
+        else figures(m, digits)
+
+
 def sig(df, digits: int = 3):
     """``df`` (a DataFrame, or a Series shown as one) with every float as text by
     :func:`figures`, for reading."""
@@ -129,20 +135,6 @@ def clone_report_frame(b):
     return pd.DataFrame(rows).T.round(3).fillna("")
 
 
-def compact(table, digits: int = 3):
-    """``result.table()`` with each statistic as one "mean [lo, hi]" column (for reading)."""
-    out = {}
-    for col in table.columns:
-        if col.endswith((" lo", " hi")):
-            continue
-        if f"{col} lo" in table.columns:
-            out[col] = [f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if np.isfinite(m) else ""
-                        for m, lo, hi in zip(table[col], table[f"{col} lo"], table[f"{col} hi"])]
-        else:
-            out[col] = [f"{v:.{digits}f}" for v in table[col]]
-    return pd.DataFrame(out, index=table.index)
-
-
 METHOD_LABELS = {"causal_ucb": "Algorithm 1", "ucb": "UCB without bounds", "direct_imitation": "direct imitation"}
 """How the book names the three methods of Fig. 2b."""
 
@@ -151,10 +143,6 @@ _TRANSFER_COLUMNS = {"final return": "final value", "cumulative regret": "regret
                      "episodes to best-basis level": "episodes to the best basis policy's level",
                      "episodes to halfway": "episodes to halfway to the oracle",
                      "episodes to settle": "episodes to settle", "spread": "spread across trials"}
-
-
-def _sig(x: float, digits: int = 3) -> str:
-    return "" if not np.isfinite(x) else f"{x:.{digits}g}"
 
 
 def transfer_frame(table: pd.DataFrame, censor_at: float | None = None) -> pd.DataFrame:
@@ -174,7 +162,7 @@ def transfer_frame(table: pd.DataFrame, censor_at: float | None = None) -> pd.Da
             elif censor_at is not None and col.startswith("episodes") and np.isclose(v, censor_at):
                 cells.append(f"never (counted as {v:.0f})")
             else:
-                text = f"{_sig(v)} [{_sig(lo)}, {_sig(hi)}]" if np.isfinite(lo) else _sig(v)
+                text = interval(v, lo, hi)
                 if censor_at is not None and col.startswith("episodes") and hi >= censor_at:
                     text += " (some trials never)"
                 cells.append(text)
@@ -189,11 +177,7 @@ def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
         if out[col].dtype == bool or col == "bounds hold":
             out[col] = np.where(out[col].astype(bool), "yes", "no")
         else:
-            out[col] = [_sig(float(v)) for v in out[col]]
-
-def _interval(m: float, lo: float, hi: float, digits: int = 3) -> str:
-    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]" if np.isfinite(lo) else f"{m:.{digits}f}"
-
+            out[col] = [figures(float(v)) for v in out[col]]
 
 def racing_map_frame(cells):
     """One row per P(U = 0) of :func:`companion.racemap.racing_map`: the Table 2 numbers
@@ -208,7 +192,7 @@ def racing_map_frame(cells):
                   "its E[V|do(mu)]": figures(c["true_value"][g]),
                   "best E[V|do(mu)]": figures(c["true_value"][b]), "trap": "yes" if c["trap"] else "no"})
         r[{"worse_share": "worse-arm share, Alg. 1 - UCB", "regret": "regret, Alg. 1 - UCB"}[c["measure"]]] = \
-            _interval(c["estimate"], c["lo"], c["hi"])
+            interval(c["estimate"], c["lo"], c["hi"])
     frame = pd.DataFrame(rows).T
     frame.index.name = "P(U=0)"
     return frame
@@ -216,7 +200,7 @@ def racing_map_frame(cells):
 
 def references_frame(refs, line: str | None = None):
     """The headroom references: mixed value with its 95% interval and the value per track."""
-    out = pd.DataFrame({name: {"mixed value [95%]": _interval(r["value"], r.get("lo", np.nan), r.get("hi", np.nan)),
+    out = pd.DataFrame({name: {"mixed value [95%]": interval(r["value"], r.get("lo", np.nan), r.get("hi", np.nan)),
                                "straight (U=0)": figures(r.get("U=0", np.nan)),
                                "curved (U=1)": figures(r.get("U=1", np.nan)),
                                "episodes per track": r.get("n", 0) or "",
@@ -229,8 +213,8 @@ def search_frame(ranking: pd.DataFrame) -> pd.DataFrame:
     95% interval, the share of the gap to the oracle closed, and the seconds per run."""
     out = pd.DataFrame(index=ranking.index)
     change = ranking["final"] - ranking["start"]
-    out["change over the start"] = [f"{_sig(c)} [{_sig(lo - s0)}, {_sig(hi - s0)}]" for c, lo, hi, s0 in
+    out["change over the start"] = [interval(c, lo - s0, hi - s0) for c, lo, hi, s0 in
                                     zip(change, ranking["lo"], ranking["hi"], ranking["start"])]
-    out["share of the gap closed"] = [_sig(g, 2) for g in ranking["gap closed"]]
+    out["share of the gap closed"] = [figures(g, 2) for g in ranking["gap closed"]]
     out["seconds per run"] = [f"{x:.0f}" for x in ranking["seconds per run"]]
     return out
