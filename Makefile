@@ -24,7 +24,10 @@ $(STAMP): environment.lock pyproject.toml
 
 # jupyter-cache re-executes a chapter only when its own cells change; a chapter's output
 # also depends on the package, so a changed src/companion or lock re-executes every chapter
-# (the expensive stages stay cached in artifacts/ under their own keys). Then the fresh
+# (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
+# is built first (python -m companion all, two processes where the work splits), then the
+# chapters run two at a time into the build's jupyter-cache (book/_ext/execute_chapters.py),
+# and jupyter-book renders them from there. Then the fresh
 # results are compared with results/reference-full.json (companion.reference): a result that
 # moved beyond its tolerance fails the build with the table of differences.
 book: $(STAMP)
@@ -33,6 +36,10 @@ book: $(STAMP)
 	if [ ! -f _build/.src-digest ] || [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
 	  echo "make book: src/companion or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
+	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
+	  $(PY) -m companion all --profile full || exit 1; \
+	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
+	  $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 2 || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \

@@ -11,7 +11,7 @@ from companion import cli
 
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
-                 "transfer": {"methods", "claims", "trials"}, "study": {"bandit", "racing"},
+                 "transfer": {"methods", "claims", "trials"}, "study": {"bandit", "racing"}, "all": {"stages"},
                  "check": {"ok", "moved"}}
 
 

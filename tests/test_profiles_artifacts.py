@@ -169,3 +169,36 @@ def test_no_stage_draws_bars_by_default_below_the_entry_points():
             for line in text.splitlines():
                 if call in line and "progress" not in line and "def " not in line and "`" not in line:
                     raise AssertionError(f"{chapter.name}: {line.strip()} draws bars when it builds")
+
+
+def test_pipeline_seed_moves_every_seeded_budget(monkeypatch):
+    from companion import basis, experts, oracle, transfer
+
+    monkeypatch.delenv(profiles.SEED_VAR, raising=False)
+    base = (profiles.select(experts.BUDGETS, "ci").seed, profiles.select(basis.BUDGETS, "ci").seed)
+    assert base == (experts.BUDGETS["ci"].seed, basis.BUDGETS["ci"].seed)   # s = 0: the book's seeds
+    monkeypatch.setenv(profiles.SEED_VAR, "3")
+    moved = (profiles.select(experts.BUDGETS, "ci").seed, profiles.select(basis.BUDGETS, "ci").seed)
+    assert moved == tuple(b + 3 * profiles.SEED_STRIDE for b in base)
+    assert profiles.select(oracle.BUDGETS, "ci") == oracle.BUDGETS["ci"]    # no seed field: unchanged
+    assert oracle.oracle_params("ci")["seed"] == oracle.SEED + 3 * profiles.SEED_STRIDE
+    # the trials' schedule follows the setup's seed: another pipeline seed, other episodes
+    assert transfer.schedule(0, 20, (0.7, 0.3), transfer.SEED) != transfer.schedule(0, 20, (0.7, 0.3), profiles.offset(transfer.SEED))
+
+
+@pytest.mark.parametrize("raw", ["x", "-1", "1000", "2.5"])
+def test_bad_pipeline_seed_is_named(monkeypatch, raw):
+    monkeypatch.setenv(profiles.SEED_VAR, raw)
+    with pytest.raises(ValueError, match="COMPANION_SEED|pipeline seed"):
+        profiles.pipeline_seed()
+
+
+def test_prebuild_builds_side_by_side(cache):
+    calls = [(_stage, (k,)) for k in ("a", "b")]
+    artifacts.prebuild(calls, jobs=2)
+    assert {r["params"]["k"] for r in artifacts.inventory("prebuilt")} == {"a", "b"}
+
+
+def _stage(k: str) -> str:
+    return artifacts.cached("prebuilt", {"k": k}, lambda f: (f / "x.txt").write_text(k),
+                            lambda f: (f / "x.txt").read_text(), verbose=False)

@@ -28,7 +28,8 @@ def test_default_p_keeps_the_default_keys():
 def test_another_p_makes_new_keys():
     keys = {p: racemap.dataset_params(p, EB) for p in racemap.P_GRID}
     assert len({json.dumps(k, sort_keys=True, default=repr) for k in keys.values()}) == len(racemap.P_GRID)
-    assert keys[0.5]["p_straight"] == 0.5 and "p_straight" not in keys[racing.P_STRAIGHT]
+    assert keys[0.5]["p_straight"] == 0.5
+    assert keys[racing.P_STRAIGHT] == experts.dataset_params(EB, racing.ENV_ID)   # the book's default stage
     assert racemap.basis_params(0.5, EB, BB)["dataset"] == keys[0.5]
     assert racemap.basis_params(0.5, EB, BB) != racemap.basis_params(0.6, EB, BB)
 
@@ -45,7 +46,7 @@ def test_environment_factory_is_picklable_and_keyed_by_p():
 
 def test_bad_map_budget_is_named():
     with pytest.raises(ValueError, match="RaceMapBudget.replay_trials=1"):
-        racemap.RaceMapBudget(table_per_context=10, replay_trials=1)
+        racemap.RaceMapBudget(table_per_context=10, replay_trials=1, online_trials=2)
 
 
 @pytest.mark.parametrize("p", [0.0, 1.0, -0.1, 1.5, True, "0.5", None])

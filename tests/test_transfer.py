@@ -180,7 +180,7 @@ def test_result_table_claims_and_json():
                  "less variance than ucb", "improves on the best basis policy",
                  "fewer episodes than direct_imitation"):   # DI never gets there
         assert verdicts[name] == "holds", name
-    assert verdicts["closes half the gap to the oracle"] == "holds"   # 0.4 + 0.1 reaches the oracle's 0.5
+    assert verdicts["closes half the gap to the reference line"] == "holds"   # 0.4 + 0.1 reaches the line 0.5 (the oracle stands in)
     assert res.halfway == 0.45 and np.isclose(res.found_level, 0.35)
     assert set(res.halves_agree()) == set(verdicts)
     ctx = res.by_context()
@@ -236,7 +236,7 @@ def test_closure_is_undefined_when_the_oracle_is_no_better():
     res = synthetic_result()
     res.oracle_value = 0.3          # below the best basis policy's 0.4: no room to close
     assert res.gap < 0 and np.isnan(res.per_trial("causal_ucb")["closure"]).all()
-    assert "closes half the gap to the oracle" not in {c.name for c in res.claim_list()}   # untestable
+    assert "closes half the gap to the reference line" not in {c.name for c in res.claim_list()}   # untestable
 
 
 def test_transfer_frame_keeps_every_statistic():

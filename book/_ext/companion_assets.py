@@ -20,6 +20,17 @@ def _dedupe_scripts(app, pagename, templatename, context, doctree):
     context["script_files"] = unique
 
 
+def _problem_titles(app, doctree):
+    """sphinx-proof has no "problem" type: a ``prf:definition`` with ``:class: problem``
+    keeps the definitions' counter but is titled "Problem N", as the paper's Problem 1."""
+    from sphinx_proof.nodes import definition_node
+
+    for node in doctree.findall(definition_node):
+        if "problem" in node.get("classes", []):
+            node["realtype"] = "problem"
+
+
 def setup(app):
     app.connect("html-page-context", _dedupe_scripts, priority=900)
+    app.connect("doctree-read", _problem_titles)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import gymnasium as gym
+from joblib import Parallel, delayed
 
 from . import __version__
 
@@ -150,6 +151,21 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
     elif verbose:
         print(f"[artifacts] {folder.name}: loaded from cache")
     return load(folder)
+
+
+def prebuild(calls, jobs: int) -> None:
+    """Build independent cached stages side by side: ``calls`` is a list of ``(function,
+    args)``, each a cached stage (or a function of them) whose result is stored here. With
+    ``jobs`` > 1 they run in that many joblib processes, and nothing is sent back (the
+    caller then loads each result from the cache); with one job this does nothing, and the
+    caller's own calls build the stages in order. Results do not depend on it."""
+    calls = list(calls)
+    if jobs > 1 and len(calls) > 1:
+        Parallel(n_jobs=min(jobs, len(calls)))(delayed(_discard)(fn, *args) for fn, args in calls)
+
+
+def _discard(fn, *args) -> None:
+    fn(*args)
 
 
 def _machine() -> str:

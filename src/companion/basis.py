@@ -27,7 +27,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 
 from . import artifacts, experts, profiles
 from .experts import POLICY_KWARGS, ExpertDataset
-from .racing import ENV_ID
+from .racing import ENV_ID, P_STRAIGHT
 from .rollout import action_probs, return_range as task_return_range
 
 
@@ -250,14 +250,15 @@ def _names(k: int) -> list[str]:
     return [f"mu_{j}" for j in range(k)] + ["pi_DI"]
 
 
-def basis_params(eb, bb: BasisBudget, env_id: str) -> dict:
-    return {"dataset": experts.dataset_params(eb, env_id), "basis": asdict(bb), "policy": POLICY_KWARGS,
+def basis_params(eb, bb: BasisBudget, env_id: str, p_straight: float = P_STRAIGHT) -> dict:
+    """The key of the basis policies cloned from tau_D drawn with P(U = 0) = ``p_straight``."""
+    return {"dataset": experts.dataset_params(eb, env_id, p_straight), "basis": asdict(bb), "policy": POLICY_KWARGS,
             "code": artifacts.code_key(__name__)}
 
 
-def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
+def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool, p_straight: float):
     def build(folder: Path) -> None:
-        data = experts.load_dataset(budget=eb, env_id=env_id, progress=progress)
+        data = experts.load_dataset(budget=eb, env_id=env_id, progress=progress, p_straight=p_straight)
         c = cluster_trajectories(data, bb.seed)
         groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
         report = {"k": c.k, "n_components": c.n_components, "silhouette": c.silhouette, "accuracy": {},
@@ -267,9 +268,11 @@ def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool):
             policy, acc_test, acc_train = behaviour_clone(data, ids, bb.bc_epochs, bb.seed + j, env_id, bb.held_out)
             torch.save(policy.state_dict(), folder / f"{name}.pt")
             report["accuracy"][name], drivers[name] = [acc_test, acc_train], policy
-        # diagnostic: every clone and every expert driven on each track (U forced)
-        drivers |= {f"expert_{u}": m for u, m in experts.load_experts(budget=eb, env_id=env_id).items()}
-        report["track_returns"] = experts.track_returns(drivers, bb.track_episodes, bb.seed + 50, env_id)
+        # diagnostic: every clone and every expert driven on each track (U forced); at another
+        # P(U) the racing map measures the clones on each track itself (racemap.table_at)
+        if p_straight == P_STRAIGHT:
+            drivers |= {f"expert_{u}": m for u, m in experts.load_experts(budget=eb, env_id=env_id).items()}
+            report["track_returns"] = experts.track_returns(drivers, bb.track_episodes, bb.seed + 50, env_id)
         np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
                  returns=data.returns, gamma=data.gamma)
         (folder / "report.json").write_text(json.dumps(report, indent=1))
@@ -295,9 +298,11 @@ def _load_basis(env_id: str):
 
 
 def load_basis(profile: str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
-               env_id: str = ENV_ID, progress: bool = False) -> Basis:
-    """The cached :class:`Basis`; builds the experts and the dataset first if needed."""
+               env_id: str = ENV_ID, progress: bool = False, p_straight: float = P_STRAIGHT) -> Basis:
+    """The cached :class:`Basis`; builds the experts and the dataset first if needed.
+    ``p_straight``: cloned from tau_D re-drawn with that P(U = 0) (chapter 08)."""
     eb = expert_budget or profiles.select(experts.BUDGETS, profile)
     bb = budget or profiles.select(BUDGETS, profile)
-    return artifacts.cached("basis", basis_params(eb, bb, env_id), _build_basis(eb, bb, env_id, progress),
+    p = experts.check_p(p_straight)
+    return artifacts.cached("basis", basis_params(eb, bb, env_id, p), _build_basis(eb, bb, env_id, progress, p),
                             _load_basis(env_id), verbose=False)

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import socket
 import sys
+import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import basis, experts, oracle, profiles, racemap, reference, results, study, table2
+from . import basis, experts, headroom, oracle, profiles, racemap, reference, results, search, study, table2
 from .display import show_progress
 from .plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
 
@@ -108,6 +110,33 @@ def cmd_study(args) -> int:
     return 0
 
 
+def cmd_all(args) -> int:
+    """Every cached stage the chapters load, in the order they need them, with the seconds
+    each took (0 when it was cached): what ``make book`` builds before the chapters run."""
+    p, progress = args.profile, show_progress()
+    steps = [("experts", lambda: experts.expert_bundle(p, jobs=args.jobs, progress=progress)),
+             ("dataset", lambda: experts.load_dataset(p)),
+             ("basis", lambda: basis.load_basis(p, progress=progress)),
+             ("table2", lambda: table2.table2(p, progress=progress)),
+             ("oracle", lambda: oracle.load_oracle(p, progress, args.jobs)),
+             ("headroom", lambda: headroom.references(p, progress=progress)),
+             ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
+             ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress)),
+             ("bandit map", lambda: study.bandit_map(p)),
+             ("racing map", lambda: racemap.racing_map(p)),
+             *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
+               for q in racemap.ONLINE_P]]
+    total, seconds = time.perf_counter(), {}
+    for name, run in steps:
+        start = time.perf_counter()
+        run()
+        seconds[name] = round(time.perf_counter() - start, 1)
+        print(f"all: {name:28s} {seconds[name]:7.1f} s", flush=True)
+    print(f"all: every stage of profile {p} is in the cache ({time.perf_counter() - total:.0f} s)")
+    _write_json(args, {"profile": p, "stages": seconds})
+    return 0
+
+
 def cmd_check(args) -> int:
     ok, diff = reference.check(args.profile, update=args.update)
     target = reference.path(args.profile)
@@ -131,6 +160,7 @@ STAGES: dict[str, tuple[Callable, str]] = {
     "oracle": (cmd_oracle, "train the context-unaware PPO oracle pi*"),
     "transfer": (cmd_transfer, "Algorithm 1 against its baselines (Fig. 2b)"),
     "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
+    "all": (cmd_all, "every cached stage the chapters load, in order (make book runs it first)"),
     "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
 }
 """Stage name -> (function, one-line description)."""
@@ -148,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="parallel processes, one torch thread each (default: $COMPANION_JOBS or 2)")
         s.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run trials on this dask.distributed scheduler (transfer)")
+        s.add_argument("--seed", type=int, default=None,
+                       help="pipeline seed s, 0..999: every racing stage re-seeded (default: $COMPANION_SEED or 0)")
         if name == "check":
             s.add_argument("--update", action="store_true", help="rewrite the reference file with this build's results")
             s.add_argument("--verbose", action="store_true", help="print every compared number")
@@ -159,6 +191,9 @@ def _check(args) -> None:
     try:
         args.profile = profiles.current(args.profile)
         profiles.jobs(args.jobs)
+        profiles.pipeline_seed(args.seed)
+        if args.seed is not None:   # through the environment, so worker processes see it too
+            os.environ[profiles.SEED_VAR] = str(args.seed)
     except ValueError as err:
         raise UserError(str(err)) from None
     if args.scheduler:

@@ -261,14 +261,25 @@ class ExpertDataset:
         return np.array([len(a) for a in self.actions])
 
 
-def dataset_params(budget: ExpertBudget, env_id: str) -> dict:
-    return {"experts": _params(budget, env_id), "n_episodes": budget.n_episodes, "seed": budget.seed}
+def check_p(p: float) -> float:
+    """``p`` as a float if it is a probability strictly between 0 and 1, else ``ValueError``."""
+    if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
+        raise ValueError(f"p_straight={p!r} must be a probability in (0, 1): both tracks must occur")
+    return float(p)
 
 
-def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool):
+def dataset_params(budget: ExpertBudget, env_id: str, p_straight: float = P_STRAIGHT) -> dict:
+    """The key of tau_D drawn with P(U = 0) = ``p_straight``."""
+    return {"experts": _params(budget, env_id), "n_episodes": budget.n_episodes, "seed": budget.seed,
+            "p_straight": check_p(p_straight)}
+
+
+def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool, p_straight: float):
     def build(folder: Path) -> None:
         experts = load_experts(budget=budget, env_id=env_id, jobs=jobs, progress=progress)
-        hidden = (np.random.default_rng([budget.seed, 7]).random(budget.n_episodes) >= P_STRAIGHT).astype(np.int64)
+        # U_i = 0 iff u_i < P(U = 0), with the same uniforms u_i at every P(U): the datasets of
+        # two values of P(U) differ only in the episodes whose context the threshold moves
+        hidden = (np.random.default_rng([budget.seed, 7]).random(budget.n_episodes) >= p_straight).astype(np.int64)
         episodes: list = [None] * budget.n_episodes
         for u in (0, 1):   # U ~ P(U) per episode, then the expert for U drives
             ids = np.flatnonzero(hidden == u)
@@ -286,29 +297,31 @@ def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
     return build
 
 
-def _dataset_folder(profile, budget, env_id, jobs=None, progress=False) -> Path:
+def _dataset_folder(profile, budget, env_id, jobs=None, progress=False, p_straight=P_STRAIGHT) -> Path:
     budget = budget or profiles.select(BUDGETS, profile)
-    return artifacts.cached("dataset", dataset_params(budget, env_id),
-                            _build_dataset(budget, env_id, jobs, progress), lambda f: f, verbose=False)
+    return artifacts.cached("dataset", dataset_params(budget, env_id, p_straight),
+                            _build_dataset(budget, env_id, jobs, progress, check_p(p_straight)), lambda f: f,
+                            verbose=False)
 
 
 def load_dataset(profile: str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                 jobs: int | None = None, progress: bool = False) -> ExpertDataset:
-    """The expert dataset tau_D (cached; trains the experts first if needed). No context in it."""
-    with np.load(_dataset_folder(profile, budget, env_id, jobs, progress) / "dataset.npz") as z:
+                 jobs: int | None = None, progress: bool = False, p_straight: float = P_STRAIGHT) -> ExpertDataset:
+    """The expert dataset tau_D (cached; trains the experts first if needed). No context in it.
+    ``p_straight`` re-draws it with another P(U = 0), the experts unchanged (chapter 08)."""
+    with np.load(_dataset_folder(profile, budget, env_id, jobs, progress, p_straight) / "dataset.npz") as z:
         cut = z["offsets"][1:-1]
         split = [tuple(np.split(z[k], cut)) for k in ("observations", "actions", "rewards")]
         return ExpertDataset(*split, returns=z["returns"].copy(), gamma=float(z["gamma"]))
 
 
 def load_hidden_contexts(profile: str | None = None, *, budget: ExpertBudget | None = None,
-                         env_id: str = ENV_ID) -> np.ndarray:
+                         env_id: str = ENV_ID, p_straight: float = P_STRAIGHT) -> np.ndarray:
     """DIAGNOSTIC ONLY: the hidden context U of each dataset episode.
 
     The learner never sees these; they exist to score the clustering (adjusted Rand
     index) and to colour figures. No learner code may call this function.
     """
-    return np.load(_dataset_folder(profile, budget, env_id) / "hidden_contexts.npy")
+    return np.load(_dataset_folder(profile, budget, env_id, p_straight=p_straight) / "hidden_contexts.npy")
 
 
 def track_returns(policies: dict, episodes: int, seed: int, env_id: str = ENV_ID) -> dict[str, list[list[float]]]:

@@ -31,10 +31,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from stable_baselines3 import PPO
 
 from . import artifacts, basis, drivers, experts, oracle, profiles, racing
 from .racing import P_STRAIGHT
 from .rollout import Evaluator, run, simulate
+from .table2 import table2
 
 P = (P_STRAIGHT, 1.0 - P_STRAIGHT)
 TUNING_SEED = 60_000
@@ -76,7 +78,7 @@ class HeadroomBudget:
 
 BUDGETS = {"ci": HeadroomBudget(tune_per_context=10, score_per_context=40, ppo_steps=20_480, bc_episodes=40,
                                 bc_epochs=20, checkpoints=2),
-           "full": HeadroomBudget(tune_per_context=50, score_per_context=200, ppo_steps=200_000,
+           "full": HeadroomBudget(tune_per_context=50, score_per_context=200, ppo_steps=100_000,
                                   bc_episodes=300, bc_epochs=30, checkpoints=10)}
 
 
@@ -214,7 +216,6 @@ def ppo_reference(which: str, profile: str | None = None, progress: bool = False
 
 
 def _load_policy(folder: Path):
-    from stable_baselines3 import PPO
     return PPO.load(Path(folder) / "oracle-warm.zip", device="cpu").policy
 
 
@@ -223,7 +224,6 @@ def upper_reference(profile: str | None = None) -> dict:
     """h of eq. (4) (the mean return of the expert's records) and the expert's own mixed
     value on the scoring seeds (each context's expert on its own track)."""
     name, hb = _profile_budget(profile)
-    from .table2 import table2
     t = table2(name)
     models = experts.load_experts(name)
     own = np.array([Evaluator((0.5, 0.5), hb.score_per_context, racing.GAMMA, seed=SCORING_SEED)
@@ -243,6 +243,7 @@ def references(profile: str | None = None, ppo: bool = True, progress: bool = Fa
     out["driver, memoryless"] = mixed(np.array(tuned["memoryless"]["returns"]))
     out["driver with memory"] = mixed(np.array(tuned["memory"]["returns"]))
     if ppo:
+        artifacts.prebuild([(ppo_reference, (which, name)) for which in PPO_REFERENCES], profiles.jobs())
         for which in PPO_REFERENCES:
             out[which] = mixed(np.array(ppo_reference(which, name, progress)["returns"]))
     up = upper_reference(name)

@@ -56,7 +56,7 @@ class OracleBudget:
 
 
 BUDGETS = {"ci": OracleBudget(steps=100_000, eval_per_context=10),
-           "full": OracleBudget(steps=1_000_000, eval_per_context=25)}
+           "full": OracleBudget(steps=300_000, eval_per_context=25)}
 
 
 class _Bar(BaseCallback):
@@ -72,13 +72,13 @@ class _Bar(BaseCallback):
 
 
 def _train_candidate(policy_kwargs: dict, gamma: float, init: dict | None, budget: OracleBudget,
-                     progress: bool, folder: str, name: str) -> dict:
+                     progress: bool, folder: str, name: str, seed: int = SEED) -> dict:
     """One candidate: PPO from random weights (``init`` None) or from a basis policy."""
     torch.set_num_threads(1)
     start = time.perf_counter()
-    venv = make_vec_env(lambda: racing.make(P_STRAIGHT), n_envs=8, seed=SEED)
+    venv = make_vec_env(lambda: racing.make(P_STRAIGHT), n_envs=8, seed=seed)
     model = PPO("MlpPolicy", venv, policy_kwargs=dict(policy_kwargs), n_steps=256, batch_size=256,
-                gamma=gamma, seed=SEED, device="cpu", verbose=0)
+                gamma=gamma, seed=seed, device="cpu", verbose=0)
     if init is not None:
         model.policy.load_state_dict(init)
     p = (P_STRAIGHT, 1 - P_STRAIGHT)
@@ -101,7 +101,7 @@ def oracle_params(profile: str | None = None) -> dict:
     name = profiles.current(profile)
     eb, bb = profiles.select(experts.BUDGETS, name), profiles.select(basis.BUDGETS, name)
     return {"basis": basis.basis_params(eb, bb, racing.ENV_ID), "budget": asdict(profiles.select(BUDGETS, name)),
-            "p_straight": P_STRAIGHT, "seed": SEED, "code": artifacts.code_key(__name__)}
+            "p_straight": P_STRAIGHT, "seed": profiles.offset(SEED), "code": artifacts.code_key(__name__)}
 
 
 def load_oracle(profile: str | None = None, progress: bool = True, jobs: int | None = None):
@@ -115,7 +115,7 @@ def load_oracle(profile: str | None = None, progress: bool = True, jobs: int | N
         start = Evaluator(p, budget.eval_per_context, b.gamma, seed=SCORING_SEED)
         best = int(np.argmax([start(pol) for pol in b.policies]))   # the better mu_k at the start
         inits = (None, b.policies[best].state_dict())
-        args = [(dict(b.policy_kwargs), b.gamma, init, budget, progress, str(folder), cand)
+        args = [(dict(b.policy_kwargs), b.gamma, init, budget, progress, str(folder), cand, profiles.offset(SEED))
                 for init, cand in zip(inits, CANDIDATES)]
         if profiles.jobs(jobs) > 1:
             reports = Parallel(n_jobs=2)(delayed(_train_candidate)(*a) for a in args)

@@ -16,6 +16,7 @@ profile, and asks this module which one is in force::
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Mapping
 from typing import TypeVar
@@ -44,12 +45,46 @@ def current(name: str | None = None) -> str:
 
 
 def select(budgets: Mapping[str, T], name: str | None = None) -> T:
-    """The entry of ``budgets`` for the profile in force (see :func:`current`)."""
+    """The entry of ``budgets`` for the profile in force (see :func:`current`).
+
+    A budget with a ``seed`` field comes back with that seed moved by the pipeline seed
+    (:func:`offset`), so ``COMPANION_SEED`` re-seeds every stage that draws from it."""
     name = current(name)
     missing = [p for p in PROFILES if p not in budgets]
     if missing:
         raise ValueError(f"budgets lack an entry for profile(s) {missing}")
-    return budgets[name]
+    chosen = budgets[name]
+    if dataclasses.is_dataclass(chosen) and any(f.name == "seed" for f in dataclasses.fields(chosen)):
+        chosen = dataclasses.replace(chosen, seed=offset(chosen.seed))
+    return chosen
+
+
+SEED_VAR = "COMPANION_SEED"
+SEED_STRIDE = 100_000
+"""distance between the seeds of two pipeline seeds (larger than any seed a stage derives)"""
+
+
+def pipeline_seed(seed: int | None = None) -> int:
+    """The pipeline seed s: ``seed`` if given, else ``$COMPANION_SEED``, else 0 (the book's).
+
+    Every stochastic stage of the racing chain (experts, dataset, basis policies, Table 2's
+    rollouts, the oracle, the transfer trials) draws from its own seed plus
+    ``SEED_STRIDE * s``; the evaluation seeds that score policies stay fixed. Rerunning the
+    whole chain with another s shows which results belong to one draw of the pipeline."""
+    if seed is None:
+        raw = os.environ.get(SEED_VAR, "").strip()
+        try:
+            seed = int(raw) if raw else 0
+        except ValueError:
+            raise ValueError(f"{SEED_VAR}={raw!r} is not an integer") from None
+    if isinstance(seed, bool) or int(seed) != seed or not 0 <= int(seed) < 1000:
+        raise ValueError(f"pipeline seed={seed!r} must be an integer in 0..999")
+    return int(seed)
+
+
+def offset(base: int, seed: int | None = None) -> int:
+    """``base`` moved by the pipeline seed: ``base + SEED_STRIDE * pipeline_seed(seed)``."""
+    return int(base) + SEED_STRIDE * pipeline_seed(seed)
 
 
 JOBS_VAR = "COMPANION_JOBS"

@@ -8,9 +8,10 @@ clustering and the basis policies mu_k, the Table 2 analogue (P(mu_k), E[V | mu_
 Theorem 1's bounds, E[V | do(mu_k)]), and Algorithm 1 against plain UCB on frozen arms
 (:mod:`companion.replay`) with paired 95% intervals.
 
-At the paper's value (``racing.P_STRAIGHT``) every stage *is* the default one (the same
-cache keys), so the map's 0.7 column is the book's headline setting. The stages in this
-module only add keys for the other values; the modules they build on are unchanged.
+The dataset and the basis policies at each P(U = 0) are the stages of :mod:`companion.experts`
+and :mod:`companion.basis` with their ``p_straight`` argument, so at the paper's value
+(``racing.P_STRAIGHT``) they *are* the book's default stages, and the map's 0.7 column
+is the headline setting.
 
 The trap of Table 2: the arm whose records look best, argmax_k E[V | mu_k], is not the
 arm that is best when run without its context, argmax_k E[V | do(mu_k)] (the expert's
@@ -20,20 +21,22 @@ straight-track records are fast because the expert knew the track was straight).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from . import artifacts, basis, experts, profiles, racing, transfer
 from .bounds import causal_bounds, empirical_summary
 from .claims import mean_ci
 from .replay import replay
-from .rollout import Evaluator, simulate
+from .experts import check_p
+from .rollout import Evaluator
 
 P_GRID = (0.5, 0.6, 0.7, 0.8, 0.9)
 """the values of P(U = 0) on the map"""
+ONLINE_P = (0.5, 0.9)
+"""the values of P(U = 0) besides the paper's 0.7 where the full online pipeline runs"""
 ENV_ID = racing.ENV_ID
 TABLE_SEED = 30_000
 """first seed of the forced-context episodes that give E[V | do(mu_k)] on the map"""
@@ -47,22 +50,17 @@ class RaceMapBudget:
     """forced-context episodes per track that give each clone's E[V | do(mu_k)]"""
     replay_trials: int
     """paired frozen-arm trials of Algorithm 1 and UCB per P(U = 0)"""
+    online_trials: int
+    """trials of the full online pipeline at each P(U = 0) of :data:`ONLINE_P`"""
 
     def __post_init__(self):
-        for f in ("table_per_context", "replay_trials"):
+        for f in ("table_per_context", "replay_trials", "online_trials"):
             if getattr(self, f) < 2:
                 raise ValueError(f"RaceMapBudget.{f}={getattr(self, f)} must be >= 2 (an interval needs two)")
 
 
-BUDGETS = {"ci": RaceMapBudget(table_per_context=200, replay_trials=40),
-           "full": RaceMapBudget(table_per_context=400, replay_trials=100)}
-
-
-def check_p(p: float) -> float:
-    """``p`` as a float if it is a probability strictly between 0 and 1, else ``ValueError``."""
-    if isinstance(p, bool) or not isinstance(p, (int, float, np.floating)) or not 0.0 < float(p) < 1.0:
-        raise ValueError(f"p_straight={p!r} must be a probability in (0, 1): both tracks must occur")
-    return float(p)
+BUDGETS = {"ci": RaceMapBudget(table_per_context=200, replay_trials=40, online_trials=4),
+           "full": RaceMapBudget(table_per_context=200, replay_trials=100, online_trials=6)}
 
 
 def is_default(p: float) -> bool:
@@ -91,84 +89,28 @@ def budget(profile: str | None = None) -> RaceMapBudget:
     return profiles.select(BUDGETS, profile)
 
 
-# ---------------------------------------------------------------- tau_D at P(U = 0) = p
+# ---------------------------------------------------------------- tau_D and the basis at p
 def dataset_params(p: float, eb: experts.ExpertBudget) -> dict:
-    """The key of tau_D at ``p``: the default dataset's key, plus ``p`` when it differs."""
-    params = experts.dataset_params(eb, ENV_ID)
-    return params if is_default(p) else {**params, "p_straight": check_p(p), "code": artifacts.code_key(__name__)}
-
-
-def _build_dataset(p: float, eb: experts.ExpertBudget):
-    def build(folder: Path) -> None:
-        models = experts.load_experts(budget=eb)
-        # the default dataset's uniforms, thresholded at p: U_i = 0 iff u_i < p
-        hidden = (np.random.default_rng([eb.seed, 7]).random(eb.n_episodes) >= p).astype(np.int64)
-        episodes: list = [None] * eb.n_episodes
-        for u in (0, 1):
-            ids = np.flatnonzero(hidden == u)
-            ro = simulate(models[u].policy, ENV_ID, seed=eb.seed + 1, context=u, keep=True, episode_ids=ids)
-            for k, i in enumerate(ids):
-                episodes[i] = (ro.observations[k][:-1], ro.actions[k], ro.rewards[k], ro.returns[k])
-        obs, act, rew, ret = zip(*episodes)
-        np.savez(folder / "dataset.npz", observations=np.concatenate(obs), actions=np.concatenate(act),
-                 rewards=np.concatenate(rew), offsets=np.cumsum([0] + [len(a) for a in act]),
-                 returns=np.array(ret), gamma=racing.GAMMA)
-        np.save(folder / "hidden_contexts.npy", hidden)
-    return build
-
-
-def _read_dataset(folder: Path) -> tuple[experts.ExpertDataset, np.ndarray]:
-    with np.load(folder / "dataset.npz") as z:
-        cut = z["offsets"][1:-1]
-        split = [tuple(np.split(z[k], cut)) for k in ("observations", "actions", "rewards")]
-        data = experts.ExpertDataset(*split, returns=z["returns"].copy(), gamma=float(z["gamma"]))
-    return data, np.load(folder / "hidden_contexts.npy")
+    """The key of tau_D at ``p`` (:func:`companion.experts.dataset_params`)."""
+    return experts.dataset_params(eb, ENV_ID, check_p(p))
 
 
 def load_dataset_at(p: float, profile: str | None = None) -> tuple[experts.ExpertDataset, np.ndarray]:
     """tau_D re-drawn at P(U = 0) = ``p`` and, for diagnostics only, its hidden contexts."""
     _, eb, _, _ = _budgets(profile)
-    if is_default(p):
-        return experts.load_dataset(budget=eb), experts.load_hidden_contexts(budget=eb)
-    return artifacts.cached("dataset-p", dataset_params(p, eb), _build_dataset(check_p(p), eb), _read_dataset,
-                            verbose=False)
+    return (experts.load_dataset(budget=eb, p_straight=check_p(p)),
+            experts.load_hidden_contexts(budget=eb, p_straight=p))
 
 
-# ---------------------------------------------------------------- basis policies at p
 def basis_params(p: float, eb, bb) -> dict:
-    """The key of the basis stage at ``p`` (the default key at the paper's P(U = 0))."""
-    if is_default(p):
-        return basis.basis_params(eb, bb, ENV_ID)
-    return {"dataset": dataset_params(p, eb), "basis": asdict(bb), "policy": experts.POLICY_KWARGS,
-            "code": artifacts.code_key(__name__)}
-
-
-def _build_basis(p: float, profile: str, bb: basis.BasisBudget):
-    def build(folder: Path) -> None:
-        data, _ = load_dataset_at(p, profile)
-        c = basis.cluster_trajectories(data, bb.seed)   # Sec. 3.1, as at the default P(U)
-        groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
-        report = {"k": c.k, "n_components": c.n_components, "silhouette": c.silhouette, "accuracy": {}}
-        clones = {}
-        for j, (name, ids) in enumerate(zip(basis._names(c.k), groups)):
-            policy, acc_test, acc_train = basis.behaviour_clone(data, ids, bb.bc_epochs, bb.seed + j, ENV_ID,
-                                                                bb.held_out)
-            torch.save(policy.state_dict(), folder / f"{name}.pt")
-            report["accuracy"][name], clones[name] = [acc_test, acc_train], policy
-        report["track_returns"] = experts.track_returns(clones, bb.track_episodes, bb.seed + 50)
-        np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
-                 returns=data.returns, gamma=data.gamma)
-        (folder / "report.json").write_text(json.dumps(report, indent=1))
-    return build
+    """The key of the basis stage at ``p`` (:func:`companion.basis.basis_params`)."""
+    return basis.basis_params(eb, bb, ENV_ID, check_p(p))
 
 
 def load_basis_at(p: float, profile: str | None = None) -> basis.Basis:
     """The basis policies cloned from tau_D at P(U = 0) = ``p`` (cached)."""
     name, eb, bb, _ = _budgets(profile)
-    if is_default(p):
-        return basis.load_basis(name)
-    return artifacts.cached("basis-p", basis_params(p, eb, bb), _build_basis(check_p(p), name, bb),
-                            basis._load_basis(ENV_ID), verbose=False)
+    return basis.load_basis(name, expert_budget=eb, budget=bb, p_straight=check_p(p))
 
 
 # ---------------------------------------------------------------- Table 2 at p
@@ -257,7 +199,8 @@ def racing_setup_at(p: float, profile: str | None = None, **overrides) -> transf
                           lower=tuple(map(float, t["lower"])), upper=tuple(map(float, t["upper"])),
                           gamma=float(b.gamma), episodes=tb.episodes, eval_every=tb.eval_every,
                           eval_per_context=tb.eval_per_context, p_context=(check_p(p), 1.0 - p),
-                          make_env=RacingAt(p), env_key=artifacts.env_fingerprint(ENV_ID), **overrides)
+                          make_env=RacingAt(p), env_key=artifacts.env_fingerprint(ENV_ID),
+                          **{"seed": profiles.offset(transfer.SEED), **overrides})
 
 
 def replay_summary(setup: transfer.Setup, pools: np.ndarray, trials: int) -> dict:
@@ -319,11 +262,11 @@ def online(setup: transfer.Setup, pool_per_context: int, trials: int, jobs: int 
 
 def online_at(p: float, profile: str | None = None, trials: int | None = None, jobs: int | None = None,
               progress: bool = False) -> dict:
-    """:func:`online` at P(U = 0) = ``p`` with the profile's budgets: what the lead runs
-    at full scale (``online_at(0.5, "full")``); at the paper's value it is the headline run."""
+    """:func:`online` at P(U = 0) = ``p`` with ``trials`` trials (default: the map's
+    ``online_trials``); at the paper's value, with the headline's trials, it is the headline run."""
     name, _, _, tb = _budgets(profile)
-    return online(racing_setup_at(p, name), tb.pool_per_context, tb.trials if trials is None else int(trials),
-                  jobs, progress)
+    n = budget(name).online_trials if trials is None else int(trials)
+    return online(racing_setup_at(p, name), tb.pool_per_context, n, jobs, progress)
 
 
 # ---------------------------------------------------------------- the map
@@ -339,9 +282,12 @@ def racing_map(profile: str | None = None, p_grid=P_GRID) -> list[dict]:
     """The racing cells of the study's JSON: per P(U = 0) and measure, the paired
     difference Alg. 1 - UCB on frozen arms (``estimate`` with its 95% t interval ``lo``,
     ``hi`` over ``n`` trials) beside that P(U)'s Table 2 numbers."""
+    name = profiles.current(profile)
+    expert_values(name)   # shared by every P(U): built once, before the processes start
+    artifacts.prebuild([(replay_at, (p, name)) for p in p_grid], profiles.jobs())
     cells = []
     for p in p_grid:
-        t, r = table_at(p, profile), replay_at(p, profile)
+        t, r = table_at(p, name), replay_at(p, name)
         for measure, (key, meaning) in MEASURES.items():
             m, lo, hi = mean_ci(r[key])
             cells.append({"p_context": float(p), "measure": measure, "meaning": meaning, "estimate": m,

@@ -66,7 +66,7 @@ def replay(setup: Setup, pools: np.ndarray, trials: int, episodes: int | None = 
         for t in range(trials):
             arms = [PoolArm(pools[k], k) for k in range(len(pools))]
             bandit = CausalUCB(len(arms), *bounds, seed=t, scale=scale, tie=tie)
-            run = algorithm1(arms, bandit, None, schedule(t, episodes, setup.p_context))
+            run = algorithm1(arms, bandit, None, schedule(t, episodes, setup.p_context, setup.seed))
             arms_.append(run["arms"]), returns_.append(run["returns"])
         out[method] = {"arms": np.array(arms_), "returns": np.array(returns_)}
     return out

@@ -17,6 +17,7 @@ import pandas as pd
 from . import claims as cl
 from .claims import mean_ci
 from .display import show_progress
+from .headroom import reference_line, references
 from .oracle import load_oracle
 from .profiles import current, select
 from .replay import sensitivity
@@ -47,6 +48,16 @@ class TransferResult:
     """moving-average window of the per-episode return curves"""
     sens: object = field(default=None, repr=False)
     """the sensitivity DataFrame, if computed"""
+    line_value: float | None = None
+    """the reference line: the strongest context-unaware reference (``headroom.reference_line``);
+    None: the oracle's value stands in"""
+    line_name: str = "oracle"
+    """what the reference line is"""
+
+    @property
+    def line(self) -> float:
+        """The reference line's value, the top of every "gap closed"."""
+        return float(self.oracle_value if self.line_value is None else self.line_value)
 
     @property
     def best_arm(self) -> int:
@@ -62,15 +73,15 @@ class TransferResult:
 
     @property
     def halfway(self) -> float:
-        """The level halfway from the best basis policy's start value to the oracle's value."""
+        """The level halfway from the best basis policy's start value to the reference line."""
         best = self.basis_values.max()
-        return float(best + 0.5 * (self.oracle_value - best))
+        return float(best + 0.5 * (self.line - best))
 
     @property
     def gap(self) -> float:
-        """The oracle's value less the best basis policy's start value: the room that
-        online improvement has (not positive when the oracle is under-trained, as in ci)."""
-        return float(self.oracle_value - self.basis_values.max())
+        """The reference line less the best basis policy's start value: the room that
+        online improvement has (not positive if the line is no better than the basis)."""
+        return float(self.line - self.basis_values.max())
 
     @property
     def found_level(self) -> float:
@@ -133,7 +144,7 @@ class TransferResult:
         out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - max_k start(mu_k)",
                                    a["final"] - self.basis_values.max(), ">0", unit="return"))
         if self.gap > 0:
-            out.append(cl.one_sample_claim("closes half the gap to the oracle", "closure fraction (against 0.5)",
+            out.append(cl.one_sample_claim("closes half the gap to the reference line", "closure fraction (against 0.5)",
                                            a["closure"], ">0", threshold=0.5, unit="fraction of the gap"))
         return cl.adjust(out)
 
@@ -159,17 +170,21 @@ class TransferResult:
         methods = {m: {k: self.runs[m][k].tolist() for k in ("returns", "arms", "evals")} for m in METHODS}
         return {"profile": self.profile, "episodes": self.episodes, "trials": self.trials,
                 "best_arm": self.best_arm, "oracle_value": self.oracle_value,
+                "reference_line": {"name": self.line_name, "value": self.line},
                 "basis_values": self.basis_values.tolist(), "direct_imitation_value": self.di_value,
                 "eval_at": self.eval_at.tolist(), "methods": methods, "claims": cl.to_json(self.claim_list())}
 
 
-def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle_value: float) -> TransferResult:
-    """Stack the per-trial results of :func:`run_trials` into a :class:`TransferResult`."""
+def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle_value: float,
+            line: tuple[str, float] | None = None) -> TransferResult:
+    """Stack the per-trial results of :func:`run_trials` into a :class:`TransferResult`;
+    ``line`` is the reference line ``(name, value)`` (default: the oracle)."""
     runs = {m: {k: np.stack([t[m][k] for t in trials]) for k in trials[0][m]} for m in METHODS}
     n_eval = runs[METHODS[0]]["evals"].shape[1]
     return TransferResult(profile, runs, eval_every * np.arange(1, n_eval + 1), float(oracle_value),
                           np.asarray(ref["basis_values"], float), float(ref["di_value"]),
-                          ref.get("by_context"))
+                          ref.get("by_context"), line_value=None if line is None else float(line[1]),
+                          line_name="oracle" if line is None else line[0])
 
 
 def run_experiment(profile: str | None = None, jobs: int | None = None, scheduler: str | None = None,
@@ -180,8 +195,9 @@ def run_experiment(profile: str | None = None, jobs: int | None = None, schedule
     setup = racing_setup(profile)
     _, oracle_value = load_oracle(profile, progress, jobs)
     ref = reference(setup, budget.pool_per_context)
+    line = reference_line(references(profile, progress=progress))
     result = collect(profile, run_trials(setup, budget.trials, jobs, scheduler, progress),
-                     setup.eval_every, ref, oracle_value)
+                     setup.eval_every, ref, oracle_value, line)
     if sensitivity_study:
         result.sens = sensitivity(setup, ref["pools"], budget.sensitivity_trials, result.best_arm)
     return result

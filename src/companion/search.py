@@ -16,7 +16,7 @@ import pandas as pd
 from .claims import mean_ci
 from .display import show_progress
 from .finetune import Finetune
-from .oracle import load_oracle
+from .headroom import reference_line, references
 from .profiles import current, select
 from .transfer import BUDGETS, SCHEME, racing_setup, reference, run_trials
 
@@ -34,18 +34,24 @@ of the arm's last 32 episodes every 8 of its episodes, without and with a pull t
 pi_BC; and SB3's own PPO settings on SB3-sized batches (the headline scheme)."""
 
 
-def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int | None = None,
+SEEDS = {"ci": 1, "full": 3}
+"""trials per scheme in the search, by profile"""
+
+
+def finetune_search(profile: str | None = None, seeds: int | None = None, jobs: int | None = None,
                     schemes: dict[str, Finetune] | None = None, progress: bool | None = None):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
 
-    Trials ``100..100+seeds-1``: not the headline trials' seeds. :returns: a DataFrame
-    per scheme (start value, final value and its CI, gap to the oracle closed) and the
-    evaluation curves, ``{name: (trials, checkpoints)}``.
+    Trials ``100..100+seeds-1`` (default :data:`SEEDS` of the profile): not the headline
+    trials' seeds. :returns: a DataFrame per scheme (start value, final value and its CI,
+    share of the gap to the reference line closed) and the evaluation curves,
+    ``{name: (trials, checkpoints)}``.
     """
     profile, progress = current(profile), show_progress(progress)
+    seeds = select(SEEDS, profile) if seeds is None else int(seeds)
     base = racing_setup(profile)
     ref = reference(base, select(BUDGETS, profile).pool_per_context)
-    _, oracle_value = load_oracle(profile, progress)
+    _, line = reference_line(references(profile, progress=progress))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])
     rows, curves = [], {}
@@ -56,6 +62,6 @@ def finetune_search(profile: str | None = None, seeds: int = 3, jobs: int | None
         curves[name] = np.stack([r["direct_imitation"]["evals"] for r in runs])
         m, lo, hi = mean_ci(curves[name][:, -1])
         rows.append({"scheme": name, "start": start, "final": m, "lo": lo, "hi": hi,
-                     "gap closed": (m - start) / (oracle_value - start),
+                     "gap closed": (m - start) / (line - start),
                      "seconds per run": float(np.mean([r["direct_imitation"]["seconds"] for r in runs]))})
     return pd.DataFrame(rows).set_index("scheme"), curves

@@ -30,11 +30,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from joblib import Parallel, delayed
 
 from . import artifacts
 from .bandit import BanditModel, example1
 from .bounds import causal_bounds
-from .profiles import PROFILES, current, select
+from .profiles import PROFILES, current, jobs, select
 from .ucb import TIE_RULES, cap_binds_until
 
 BOUNDS = ("eq3", "eq4")
@@ -538,20 +539,42 @@ def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
     params = {"budget": asdict(B), "code": artifacts.code_key(__name__)}
 
     def build(folder: Path) -> None:
-        (folder / "map.json").write_text(json.dumps(_bandit_map(B)))
+        (folder / "map.json").write_text(json.dumps(_bandit_map(B, jobs(None))))
 
     return artifacts.cached("study-bandit", params, build, lambda f: json.loads((f / "map.json").read_text()),
                             verbose=False)
 
 
-def _bandit_map(B: StudyBudget) -> dict[str, list[dict]]:
-    runs = _Runs(range(B.seeds), B.horizon)
-    rows = (grid_p_context_accuracy(B, runs) + grid_records_scale(B, runs) + grid_gap_bound(B, runs)
-            + grid_tie_scale(B, runs))
-    swapped = grid_tie_scale(B, runs, orders=("best=0",))
-    for r in swapped:
+def _swapped(B: StudyBudget) -> list[dict]:
+    rows = grid_tie_scale(B, orders=("best=0",))
+    for r in rows:
         r["panel"] = "tie x scale x order"
-    return {"bandit": rows + swapped, "intersected": grid_intersected(B, runs=runs)}
+    return rows
+
+
+def _panels(B: StudyBudget, which: tuple[str, ...]) -> list[list[dict]]:
+    grids = {"p_context x accuracy": grid_p_context_accuracy, "n_records x scale": grid_records_scale,
+             "gap x bound": grid_gap_bound, "tie x scale": grid_tie_scale, "tie x scale x order": _swapped,
+             "intersected": lambda b: grid_intersected(b)}
+    return [grids[w](B) for w in which]
+
+
+GROUPS = (("p_context x accuracy", "tie x scale"),
+          ("n_records x scale", "gap x bound", "tie x scale x order", "intersected"))
+"""the panels in two groups of about equal cost, one per process with two jobs"""
+
+
+def _bandit_map(B: StudyBudget, jobs: int = 1) -> dict[str, list[dict]]:
+    # every cell draws its episodes, records and tie uniforms from its seeds alone, so the
+    # rows do not depend on how the panels are split between processes
+    if jobs > 1:
+        parts = Parallel(n_jobs=2)(delayed(_panels)(B, g) for g in GROUPS)
+    else:
+        parts = [_panels(B, g) for g in GROUPS]
+    got = dict(zip([w for g in GROUPS for w in g], [rows for part in parts for rows in part]))
+    rows = [r for w in ("p_context x accuracy", "n_records x scale", "gap x bound", "tie x scale",
+                        "tie x scale x order") for r in got[w]]
+    return {"bandit": rows, "intersected": got["intersected"]}
 
 
 def to_json(result: dict, racing: list | None = None) -> dict:

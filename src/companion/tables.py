@@ -141,7 +141,7 @@ METHOD_LABELS = {"causal_ucb": "Algorithm 1", "ucb": "UCB without bounds", "dire
 _TRANSFER_COLUMNS = {"final return": "final value", "cumulative regret": "regret vs the oracle",
                      "share on worse arm": "share of episodes on a worse arm",
                      "episodes to best-basis level": "episodes to the best basis policy's level",
-                     "episodes to halfway": "episodes to halfway to the oracle",
+                     "episodes to halfway": "episodes to halfway to the reference line",
                      "episodes to settle": "episodes to settle", "spread": "spread across trials"}
 
 
@@ -210,7 +210,7 @@ def references_frame(refs, line: str | None = None):
 
 def search_frame(ranking: pd.DataFrame) -> pd.DataFrame:
     """The fine-tuning search for reading: each scheme's change over its start with its
-    95% interval, the share of the gap to the oracle closed, and the seconds per run."""
+    95% interval, the share of the gap to the reference line closed, and the seconds per run."""
     out = pd.DataFrame(index=ranking.index)
     change = ranking["final"] - ranking["start"]
     out["change over the start"] = [interval(c, lo - s0, hi - s0) for c, lo, hi, s0 in

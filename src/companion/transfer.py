@@ -28,7 +28,7 @@ from . import artifacts, racing
 from .basis import load_basis
 from .finetune import Finetune, OnlineLearner, make_model
 from .profiles import jobs as profiles_jobs
-from .profiles import select
+from .profiles import offset, select
 from .racing import P_STRAIGHT
 from .rollout import Evaluator
 from .table2 import table2
@@ -108,6 +108,8 @@ class Setup:
     same for every method (:func:`trial_seeds`); False gives each method its own streams"""
     env_key: dict = field(default_factory=dict)
     """what identifies the environment (``artifacts.env_fingerprint``), if known"""
+    seed: int = SEED
+    """the trials' base seed (``SEED`` moved by the pipeline seed, :func:`racing_setup`)"""
 
     def params(self) -> dict:
         """What determines a trial's result (the cache key): the weights by digest, the
@@ -118,12 +120,12 @@ class Setup:
                 h.update(name.encode() + sd[name].detach().cpu().numpy().tobytes())
         d = {k: v for k, v in asdict(self).items() if k not in ("policies", "direct_imitation")}
         d["make_env"] = getattr(self.make_env, "__qualname__", repr(self.make_env))
-        return {**d, "weights": h.hexdigest(), "code": artifacts.code_key(__name__), "seed": SEED}
+        return {**d, "weights": h.hexdigest(), "code": artifacts.code_key(__name__)}
 
 
-def schedule(trial: int, episodes: int, p_context: Sequence[float]) -> list[tuple[int, int]]:
+def schedule(trial: int, episodes: int, p_context: Sequence[float], seed: int = SEED) -> list[tuple[int, int]]:
     """The (episode seed, context U ~ P(U)) of every episode of a trial, shared by all methods."""
-    rng = np.random.default_rng([SEED, trial])
+    rng = np.random.default_rng([seed, trial])
     contexts = rng.choice(len(p_context), size=episodes, p=np.asarray(p_context))
     seeds = rng.integers(0, 2**31 - 1, size=episodes)
     return [(int(s), int(u)) for s, u in zip(seeds, contexts)]
@@ -169,14 +171,14 @@ def algorithm1(arms: Sequence, bandit: CausalUCB, env: gym.Env | None,
     return out
 
 
-def trial_seeds(trial: int, n_arms: int) -> tuple[int, list[int], int]:
+def trial_seeds(trial: int, n_arms: int, seed: int = SEED) -> tuple[int, list[int], int]:
     """The seeds of one trial: the bandit's (random ties), arm k's learner's, pi_DI's.
 
     They depend on the trial only, never on the method: common random numbers, so arm k
     learns from the same random stream under Algorithm 1 and under plain UCB, and two
     methods that pull the same arms in the same episodes get the same returns.
     """
-    s = np.random.SeedSequence([SEED, trial]).generate_state(n_arms + 2)
+    s = np.random.SeedSequence([seed, trial]).generate_state(n_arms + 2)
     return int(s[0]), [int(x) for x in s[1:n_arms + 1]], int(s[n_arms + 1])
 
 
@@ -186,11 +188,11 @@ def method_arms(setup: Setup, method: str, env: gym.Env, trial: int) -> tuple[li
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not one of {METHODS}")
     if setup.crn:
-        bandit_seed, arm_seeds, di_seed = trial_seeds(trial, len(setup.policies))
+        bandit_seed, arm_seeds, di_seed = trial_seeds(trial, len(setup.policies), setup.seed)
     else:   # one stream per method, as before common random numbers were introduced
         m = setup.methods.index(method)
         n = 1 if method == "direct_imitation" else len(setup.policies)
-        s = np.random.SeedSequence([SEED, 1000 * trial + m]).generate_state(n + 1)
+        s = np.random.SeedSequence([setup.seed, 1000 * trial + m]).generate_state(n + 1)
         bandit_seed, arm_seeds, di_seed = int(s[0]), [int(x) for x in s[1:]], int(s[1])
     if method == "direct_imitation":
         states, seeds = [setup.direct_imitation], [di_seed]
@@ -229,7 +231,7 @@ def run_trial(setup: Setup, trial: int) -> dict[str, dict[str, np.ndarray]]:
     torch.set_num_threads(1)
     env = setup.make_env()
     evaluator = Evaluator(setup.p_context, setup.eval_per_context, setup.gamma, make_env=setup.make_env)
-    episodes = schedule(trial, setup.episodes, setup.p_context)
+    episodes = schedule(trial, setup.episodes, setup.p_context, setup.seed)
     out = {}
     for method in setup.methods:
         by_context = []
@@ -307,7 +309,8 @@ def racing_setup(profile: str | None = None, **overrides) -> Setup:
                  direct_imitation=b.direct_imitation.state_dict(), policy_kwargs=dict(b.policy_kwargs),
                  lower=tuple(map(float, t2.lower)), upper=tuple(map(float, t2.upper)),
                  gamma=float(b.gamma), episodes=budget.episodes, eval_every=budget.eval_every,
-                 eval_per_context=budget.eval_per_context, env_key=artifacts.env_fingerprint(racing.ENV_ID), **overrides)
+                 eval_per_context=budget.eval_per_context, env_key=artifacts.env_fingerprint(racing.ENV_ID),
+                 **{"seed": offset(SEED), **overrides})
 
 
 def reference(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:

@@ -1,0 +1,69 @@
+"""Does every ``ci`` assert hold for other draws of the racing pipeline?
+
+Runs the book's chapters under the ``ci`` profile once per pipeline seed s
+(``COMPANION_SEED``, :func:`companion.profiles.pipeline_seed`): each s re-seeds every
+racing stage (the experts' PPO runs, the dataset's contexts and rollouts, clustering and
+cloning, the oracle, the transfer trials), so each s is a new pipeline end to end, built
+in the shared artifact cache under its own keys. A chapter passes when every cell runs,
+its asserts included. Prints one row per seed and chapter and, with ``--json``, writes
+them. The bandit chapters (01-03) do not depend on the pipeline seed and are left out.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ci_seeds.py --seeds 0 1 2 3 4 --json ci-seeds.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "book" / "_ext"))
+
+from execute_chapters import _read, is_notebook, toc_order  # noqa: E402
+
+SKIP = ("01_bandit_example", "02_causal_bounds", "03_causal_ucb")
+
+
+def run_chapter(path: Path, timeout: int) -> tuple[bool, float, str]:
+    from jupyter_cache.executors.utils import single_nb_execution
+
+    result = single_nb_execution(_read(path), cwd=str(path.parent), allow_errors=False, timeout=timeout,
+                                 meta_override=True)
+    if result.err is None:
+        return True, result.time, ""
+    lines = [ln for ln in (result.exc_string or "").splitlines() if ln.strip()]
+    return False, result.time, lines[-1] if lines else type(result.err).__name__
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    ap.add_argument("--json", default=None, help="write the rows here")
+    ap.add_argument("--timeout", type=int, default=3600)
+    args = ap.parse_args(argv)
+    chapters = [p for p in toc_order() if is_notebook(p) and p.stem not in SKIP]
+    os.environ.update(COMPANION_PROFILE="ci", COMPANION_PROGRESS="0", OMP_NUM_THREADS="1")
+    rows = []
+    for s in args.seeds:
+        os.environ["COMPANION_SEED"] = str(s)   # the kernels inherit it
+        start = time.perf_counter()
+        for path in chapters:
+            ok, seconds, err = run_chapter(path, args.timeout)
+            rows.append({"seed": s, "chapter": path.stem, "passed": ok, "seconds": round(seconds, 1), "error": err})
+            print(f"seed {s}  {path.stem:24s} {'pass' if ok else 'FAIL'}  {seconds:6.1f} s  {err}", flush=True)
+        print(f"seed {s}: {time.perf_counter() - start:.0f} s", flush=True)
+    passed = {s: all(r["passed"] for r in rows if r["seed"] == s) for s in args.seeds}
+    print(f"pipeline seeds passing every ci assert: {sum(passed.values())} of {len(passed)} "
+          "(" + ", ".join(f"{s}: {'yes' if ok else 'no'}" for s, ok in passed.items()) + ")")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rows": rows, "passed": {str(k): v for k, v in passed.items()}},
+                                              indent=1))
+    return 0 if all(passed.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
