@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -35,8 +36,10 @@ def run_chapter(path: Path, timeout: int) -> tuple[bool, float, str]:
                                  meta_override=True)
     if result.err is None:
         return True, result.time, ""
-    lines = [ln for ln in (result.exc_string or "").splitlines() if ln.strip()]
-    return False, result.time, lines[-1] if lines else type(result.err).__name__
+    text = re.sub(r"\x1b\[[0-9;]*m", "", result.exc_string or "")   # no terminal colours
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    at = next((ln for ln in reversed(lines) if ln.startswith(("---->", "->"))), "")
+    return False, result.time, " | ".join(x for x in (at, lines[-1] if lines else type(result.err).__name__) if x)
 
 
 def main(argv: list[str] | None = None) -> int:

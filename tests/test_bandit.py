@@ -110,10 +110,10 @@ def test_random_model_is_seeded_and_sized():
 
 def test_check_theorem1_counts():
     out = check_theorem1(200, seed=1)
-    assert out["models"] == 200 and out["eq2_violations"] == 0
-    assert out["eq3_violations_assumption"] == 0 and out["line1_prunes"] == 0
+    assert out["models"] == 200 and out["eq3_violations"] == 0
+    assert out["eq4_violations_assumption"] == 0 and out["line1_prunes"] == 0
     assert 0 < out["assumption_holds"] < 200
-    assert out["eq3_violations_no_assumption"] > 0  # eq. (3) does fail without its assumption
+    assert out["eq4_violations_no_assumption"] > 0  # eq. (3) does fail without its assumption
 
 
 def test_simulate_regret_fixed_arm_and_determinism():

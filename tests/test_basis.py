@@ -51,6 +51,8 @@ def test_n_components_and_choose_k():
         basis.n_components([1.0], kept=0)
     assert basis.choose_k({2: 0.6, 3: 0.4, 4: 0.6}) == 2               # a tie goes to the smaller K
     assert basis.choose_k({2: 0.3, 3: 0.5}) == 3
+    assert basis.choose_k({2: 0.675, 3: 0.676, 4: 0.38}) == 2   # a hundredth apart: the smaller K
+    assert basis.choose_k({2: 0.60, 3: 0.65}) == 3              # clearly better: the larger K
     with pytest.raises(ValueError, match="silhouette"):
         basis.choose_k({})
     assert basis.eigengap_k([0.6, 0.1, 0.08, 0.07]) == 2

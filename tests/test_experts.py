@@ -137,3 +137,13 @@ def test_bad_budgets_are_named():
         dataclasses.replace(TINY, n_episodes=1)
     with pytest.raises(ValueError, match="n_eval_episodes=0"):
         dataclasses.replace(TINY_BASIS, n_eval_episodes=0)
+
+
+def test_a_cautious_expert_must_finish_the_other_track():
+    rep = {"finish_rate": 1.0, "threshold": 0.95, "other_finish_rate": 0.68, "cautious": True}
+    assert not experts._acceptable(rep)                         # learnt its own track by heart
+    assert experts._acceptable({**rep, "other_finish_rate": 0.97})
+    assert experts._acceptable({**rep, "cautious": False})      # the aggressive expert may crash elsewhere
+    assert not experts._acceptable({**rep, "finish_rate": 0.9, "cautious": False})
+    with pytest.raises(ValueError, match="cautious"):
+        dataclasses.replace(experts.BUDGETS["ci"], cautious=(True,))

@@ -143,7 +143,7 @@ def test_plot_clusters_with_and_without_the_hidden_context():
 def test_plot_table2():
     k = 2
     t = SimpleNamespace(p=np.array([0.7, 0.3]), lower=np.array([-1.0, -2.0]), upper=np.array([0.4, 0.4]),
-                        lower2=np.array([-1.0, -2.0]), upper2=np.array([0.6, 0.9]),
+                        lower3=np.array([-1.0, -2.0]), upper3=np.array([0.6, 0.9]),
                         empirical_mean=np.array([0.48, 0.24]), true_value=np.array([-0.1, 0.2]),
                         true_value_se=np.array([0.02, 0.01]), expert_value=np.array([-0.12, 0.22]),
                         expert_value_se=np.array([0.02, 0.01]))

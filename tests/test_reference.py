@@ -45,7 +45,7 @@ def test_collect_reads_a_result():
     class T:   # the Table2 fields collect reads
         p, empirical_mean, true_value, expert_value = (np.array([0.7, 0.3]), np.array([0.5, 0.25]),
                                                        np.array([-0.1, 0.2]), np.array([-0.12, 0.22]))
-        lower, upper, upper2 = np.array([-2.0, -5.0]), np.array([0.4, 0.4]), np.array([0.6, 0.8])
+        lower, upper, upper3 = np.array([-2.0, -5.0]), np.array([0.4, 0.4]), np.array([0.6, 0.8])
 
     doc = reference.collect(T, res)
     assert set(doc["claims"]) == {c.name for c in res.claim_list()}

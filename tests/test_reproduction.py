@@ -10,7 +10,7 @@ def fake_table2(**changes) -> table2.Table2:
     fields = dict(p=np.array([0.7, 0.3]), empirical_mean=np.array([0.5, 0.25]), true_value=np.array([-0.1, 0.2]),
                   true_value_se=np.array([0.01, 0.02]), expert_value=np.array([-0.12, 0.25]),
                   expert_value_se=np.array([0.01, 0.02]), lower=np.array([-0.9, -2.7]), upper=np.array([0.4, 0.4]),
-                  lower2=np.array([-0.9, -2.7]), upper2=np.array([0.6, 0.8]), value_by_context=np.zeros((2, 2)),
+                  lower3=np.array([-0.9, -2.7]), upper3=np.array([0.6, 0.8]), value_by_context=np.zeros((2, 2)),
                   ari=1.0, context_agreement=np.ones(2), majority_context=np.array([0, 1]), best_arm=1, gamma=0.99,
                   v_min=-8.0, v_max=1.0, profile="ci", n_expert_episodes=120, n_eval_episodes=400)
     fields.update(changes)

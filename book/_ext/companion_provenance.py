@@ -24,6 +24,7 @@ from pathlib import Path
 
 LOCK = "environment.lock"
 PROFILE_VAR, PROFILE_DEFAULT = "COMPANION_PROFILE", "full"
+SEED_VAR = "COMPANION_SEED"   # the pipeline seed (companion.profiles.pipeline_seed), named when not 0
 
 
 def _git(root: Path, *args: str) -> str | None:
@@ -51,6 +52,7 @@ def provenance(root: Path) -> dict[str, str]:
         "changed": str(changed),
         "lock": digest,
         "profile": profile,
+        "seed": os.environ.get(SEED_VAR, "").strip() or "0",
         "built": when.strftime("%Y-%m-%d %H:%M UTC"),
         "cpus": str(os.cpu_count()),
         "platform": platform.platform(),
@@ -62,12 +64,14 @@ def footer_html(p: dict[str, str]) -> str:
     e = {k: html.escape(v, quote=True) for k, v in p.items()}
     files = "1 file" if p["changed"] == "1" else f"{e['changed']} files"
     tree = {"false": "clean tree", "true": f"uncommitted changes in {files}", "unknown": "tree state unknown"}[p["dirty"]]
-    attrs = " ".join(f'data-{k}="{e[k]}"' for k in ("commit", "dirty", "lock", "profile", "built", "cpus", "platform"))
+    attrs = " ".join(f'data-{k}="{e[k]}"' for k in ("commit", "dirty", "lock", "profile", "seed", "built", "cpus", "platform"))
     return (
         f'<div class="companion-provenance" {attrs}>'
         f'Built from commit <code title="{e["commit"]}">{e["short"]}</code> ({tree}), '
         f'<code>{LOCK}</code> sha256 <code>{e["lock"]}</code>, '
-        f'profile <code>{e["profile"]}</code>, on {e["built"]}, '
+        f'profile <code>{e["profile"]}</code>'
+        + ("" if p.get("seed", "0") == "0" else f', pipeline seed <code>{e["seed"]}</code>')
+        + f', on {e["built"]}, '
         f'{e["cpus"]} CPUs, {e["platform"]}, Python {e["python"]}.'
         "</div>"
     )

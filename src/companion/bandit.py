@@ -284,21 +284,21 @@ def check_theorem1(n_models: int, seed: int = 0, expert: str = "noisy_best") -> 
     violations among those and among the others, and models where line 1 of Algorithm 1
     would prune an arm given the eq. (3) or the eq. (4) bounds.
     """
-    out = dict(models=0, eq2_violations=0, assumption_holds=0, eq3_violations_assumption=0,
-               eq3_violations_no_assumption=0, line1_prunes=0)
+    out = dict(models=0, eq3_violations=0, assumption_holds=0, eq4_violations_assumption=0,
+               eq4_violations_no_assumption=0, line1_prunes=0)
     for s in np.random.SeedSequence(seed).generate_state(n_models):
         m = random_model(int(s), expert=expert)
         truth = m.interventional_means()
-        lo2, hi2 = m.causal_bounds(0.0, 1.0, expert_optimal=False)
-        _, hi3 = m.causal_bounds(0.0, 1.0, expert_optimal=True)
+        lo3, hi3 = m.causal_bounds(0.0, 1.0, expert_optimal=False)
+        _, hi4 = m.causal_bounds(0.0, 1.0, expert_optimal=True)
         tol = 1e-12
         out["models"] += 1
-        out["line1_prunes"] += bool(pruned_arms(lo2, hi2).any() or pruned_arms(lo2, hi3).any())
-        out["eq2_violations"] += bool(np.any((truth < lo2 - tol) | (truth > hi2 + tol)))
-        bad3 = bool(np.any(truth > hi3 + tol))
+        out["line1_prunes"] += bool(pruned_arms(lo3, hi3).any() or pruned_arms(lo3, hi4).any())
+        out["eq3_violations"] += bool(np.any((truth < lo3 - tol) | (truth > hi3 + tol)))
+        bad4 = bool(np.any(truth > hi4 + tol))
         if m.expert_optimal():
             out["assumption_holds"] += 1
-            out["eq3_violations_assumption"] += bad3
+            out["eq4_violations_assumption"] += bad4
         else:
-            out["eq3_violations_no_assumption"] += bad3
+            out["eq4_violations_no_assumption"] += bad4
     return out

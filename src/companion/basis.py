@@ -88,11 +88,19 @@ def n_components(explained: np.ndarray, kept: float = VARIANCE_KEPT) -> int:
     return int(min(np.searchsorted(np.cumsum(ev) / ev.sum(), kept - 1e-12) + 1, ev.size))
 
 
-def choose_k(silhouette: dict[int, float]) -> int:
-    """K with the largest mean silhouette of K-means (the smaller K on a tie)."""
+SILHOUETTE_TOL = 0.02
+"""mean silhouettes this close to the largest count as a tie, which the smaller K wins"""
+
+
+def choose_k(silhouette: dict[int, float], tol: float = SILHOUETTE_TOL) -> int:
+    """The smallest K whose mean silhouette of K-means is within ``tol`` of the largest.
+
+    Silhouettes a hundredth apart do not tell two clusterings apart (another pipeline
+    seed can swap them), so the simpler one wins: fewer basis policies, fewer arms."""
     if not silhouette:
         raise ValueError("choose_k needs the silhouette of at least one K")
-    return min(silhouette, key=lambda k: (-silhouette[k], k))
+    best = max(silhouette.values())
+    return min(k for k, s in silhouette.items() if s >= best - tol)
 
 
 def top_loadings(data: ExpertDataset, component: int, n: int = 6, seed: int = 0) -> list[tuple[str, float]]:
@@ -134,8 +142,8 @@ def cluster_trajectories(data: ExpertDataset, seed: int = 0) -> Clustering:
 
     Standardise the features; PCA, keeping the components that explain
     ``VARIANCE_KEPT`` of the variance; K-means (scikit-learn, n_init=10, seeded) in that
-    space for every K in ``K_RANGE``; K = the one with the largest mean silhouette
-    (:func:`choose_k`). Arms are then numbered by cluster size, largest first.
+    space for every K in ``K_RANGE``; K = the smallest one whose mean silhouette is within
+    ``SILHOUETTE_TOL`` of the largest (:func:`choose_k`). Arms are then numbered by cluster size, largest first.
     """
     from sklearn.cluster import KMeans
     from sklearn.decomposition import PCA

@@ -71,7 +71,7 @@ def cmd_table2(args) -> int:
     for k in range(len(t.p)):
         print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"
               f"  {t.expert_value[k]:7.3f} +- {t.expert_value_se[k]:.3f}"
-              f"  {t.lower[k]:7.3f}  {t.upper[k]:7.3f}  {t.upper2[k]:11.3f}")
+              f"  {t.lower[k]:7.3f}  {t.upper[k]:7.3f}  {t.upper3[k]:11.3f}")
     print(f"V_l = {t.v_min:.3f}, V_u = {t.v_max:.3f}, gamma = {t.gamma}; ARI vs hidden U = {t.ari:.3f}")
     _write_json(args, t.to_json())
     return 0

@@ -45,7 +45,8 @@ class ExpertBudget:
     """PPO environment steps for the expert of context 0 (straight) and 1 (curved)"""
     runs: tuple[int, int]
     """PPO runs per expert, seeds ``seed, seed + 1, ...``; the expert is the reliable run
-    with the best mean return on its own track"""
+    (and, where ``cautious``, safe on the other track too) with the best mean return on
+    its own track"""
     eval_episodes: int
     """episodes on its own track that decide whether an expert is reliable"""
     min_finish_rate: float
@@ -54,10 +55,17 @@ class ExpertBudget:
     """expert episodes in the dataset tau_D (the paper: 300)"""
     seed: int = 0
     """seed of PPO, of the context draws and of the dataset's rollouts"""
+    cautious: tuple[bool, bool] = (False, True)
+    """per context, whether its expert must also finish the *other* track: the paper's
+    cautious driver of the hard context (Sec. 3.1: "driving cautiously or aggressively").
+    A curved-track run that has learnt the curved track's bends by heart and crashes on
+    the straight one is a different expert from the paper's, and is not chosen."""
 
     def __post_init__(self):
         if len(self.timesteps) != 2 or min(self.timesteps) < 1:
             raise ValueError(f"timesteps={self.timesteps} must be two positive step counts")
+        if len(self.cautious) != 2 or not all(isinstance(c, bool) for c in self.cautious):
+            raise ValueError(f"cautious={self.cautious} must be two booleans, one per context")
         if len(self.runs) != 2 or min(self.runs) < 1:
             raise ValueError(f"runs={self.runs} must be two positive numbers of PPO runs")
         if self.eval_episodes < 1:
@@ -188,13 +196,17 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
         model, curve = train_expert(u, budget.timesteps[u], budget.seed + j, env_id, progress=progress)
         ev, greedy = (simulate(model.policy, env_id, budget.eval_episodes, context=u, sample=sample,
                                seed=budget.seed + 10_000 * (u + 1)) for sample in (True, False))
+        other = simulate(model.policy, env_id, budget.eval_episodes, context=1 - u,
+                         seed=budget.seed + 10_000 * (u + 1) + 5_000)
         model.save(folder / f"expert_{u}_{j}.zip")
         np.save(folder / f"curve_{u}_{j}.npy", curve)
         (folder / f"report_{u}_{j}.json").write_text(json.dumps({
             "seed": budget.seed + j, "finish_rate": float(ev.finished.mean()), "mean_return": float(ev.returns.mean()),
             "mean_steps": float(ev.lengths.mean()), "episodes": budget.eval_episodes,
             "threshold": budget.min_finish_rate, "greedy_finish_rate": float(greedy.finished.mean()),
-            "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean())}))
+            "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean()),
+            "other_finish_rate": float(other.finished.mean()), "other_mean_return": float(other.returns.mean()),
+            "cautious": bool(budget.cautious[u])}))
 
     def build(folder: Path) -> None:
         Parallel(n_jobs=profiles.jobs(jobs))(delayed(one)(u, j, folder)
@@ -202,10 +214,16 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
         choice = {}
         for u in (0, 1):   # the reliable run with the best return on its own track (else the most reliable)
             reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(budget.runs[u])]
-            choice[u] = max(range(len(reps)), key=lambda j: (reps[j]["finish_rate"] >= budget.min_finish_rate,
-                                                             reps[j]["mean_return"], reps[j]["finish_rate"]))
+            choice[u] = max(range(len(reps)), key=lambda j: (_acceptable(reps[j]), reps[j]["mean_return"],
+                                                             reps[j]["finish_rate"]))
         (folder / "choice.json").write_text(json.dumps(choice))
     return build
+
+
+def _acceptable(rep: dict) -> bool:
+    """A run can be the expert: it finishes its own track often enough, and the other
+    track too if its context's expert must be cautious."""
+    return rep["finish_rate"] >= rep["threshold"] and (not rep["cautious"] or rep["other_finish_rate"] >= rep["threshold"])
 
 
 def _load_experts(folder: Path) -> Experts:
@@ -230,6 +248,11 @@ def expert_bundle(profile: str | None = None, *, budget: ExpertBudget | None = N
                 f"expert for context U={u} finished {rep['finish_rate']:.1%} of {rep['episodes']} episodes on "
                 f"its own track, below the threshold {rep['threshold']:.0%}, in the best of {budget.runs[u]} "
                 f"PPO run(s) of {budget.timesteps[u]} steps")
+        if not _acceptable(rep):
+            raise ExpertUnreliable(
+                f"expert for context U={u} must be cautious but finished {rep['other_finish_rate']:.1%} of "
+                f"{rep['episodes']} episodes on the other track, below {rep['threshold']:.0%}, in the best of "
+                f"{budget.runs[u]} PPO run(s) of {budget.timesteps[u]} steps")
     return bundle
 
 

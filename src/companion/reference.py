@@ -45,7 +45,7 @@ def collect(t: Table2, result: TransferResult) -> dict:
     """The headline numbers of one build, as the reference file stores them."""
     arms = {f"mu_{k}": {"P(mu_k)": float(t.p[k]), "E[V|mu_k]": float(t.empirical_mean[k]),
                         "E[V|do(mu_k)]": float(t.true_value[k]), "E[V|do(expert)]": float(t.expert_value[k]),
-                        "l_k": float(t.lower[k]), "h_k eq. (4)": float(t.upper[k]), "h_k eq. (3)": float(t.upper2[k])}
+                        "l_k": float(t.lower[k]), "h_k eq. (4)": float(t.upper[k]), "h_k eq. (3)": float(t.upper3[k])}
             for k in range(len(t.p))}
     table = result.table()
     stats = {}

@@ -60,8 +60,8 @@ class Table2:
     """l_k, Theorem 1 eq. (4) (= eq. (3)'s lower bound)"""
     upper: np.ndarray
     """h_k, eq. (4): E[V] for every arm"""
-    lower2: np.ndarray
-    upper2: np.ndarray
+    lower3: np.ndarray
+    upper3: np.ndarray
     """h_k by eq. (3), the bound that needs no assumption"""
     value_by_context: np.ndarray
     """(K, 2) diagnostic: mean return of mu_k in the episodes with U = 0 and U = 1"""
@@ -82,7 +82,7 @@ class Table2:
         arms = [{"p": self.p[k], "empirical_mean": self.empirical_mean[k], "true_value": self.true_value[k],
                  "true_value_se": self.true_value_se[k], "expert_value": self.expert_value[k],
                  "expert_value_se": self.expert_value_se[k], "lower": self.lower[k], "upper": self.upper[k],
-                 "lower_eq3": self.lower2[k], "upper_eq3": self.upper2[k],
+                 "lower_eq3": self.lower3[k], "upper_eq3": self.upper3[k],
                  "context_agreement": self.context_agreement[k]} for k in range(len(self.p))]
         return {"profile": self.profile, "gamma": self.gamma, "v_min": self.v_min, "v_max": self.v_max,
                 "n_expert_episodes": self.n_expert_episodes, "n_eval_episodes": self.n_eval_episodes,
@@ -95,7 +95,7 @@ def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict,
         k = b.k
         p, mean = empirical_summary(b.labels, b.returns, k)
         lower, upper = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=True)
-        lower2, upper2 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=False)
+        lower3, upper3 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=False)
         runs = [simulate(pol, env_id, bb.n_eval_episodes, seed=bb.seed + 1000 + j,
                          progress=progress) for j, pol in enumerate(b.policies)]   # do(mu_k): U ~ P(U)
         by_u = [[r.returns[r.contexts == u].mean() if np.any(r.contexts == u) else np.nan for u in (0, 1)]
@@ -110,7 +110,7 @@ def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict,
         expert_value = np.array([r.returns.mean() for r in expert_runs])
         expert_se = np.array([r.returns.std(ddof=1) / np.sqrt(len(r.returns)) for r in expert_runs])
         np.savez(folder / "table2.npz", p=p, empirical_mean=mean, true_value=true, true_value_se=se,
-                 expert_value=expert_value, expert_value_se=expert_se, lower=lower, upper=upper, lower2=lower2, upper2=upper2, value_by_context=np.array(by_u),
+                 expert_value=expert_value, expert_value_se=expert_se, lower=lower, upper=upper, lower3=lower3, upper3=upper3, value_by_context=np.array(by_u),
                  ari=ari, context_agreement=purity, majority_context=majority, best_arm=int(np.argmax(true)),
                  gamma=b.gamma, v_min=b.v_min, v_max=b.v_max, profile=profile,
                  n_expert_episodes=len(b.labels), n_eval_episodes=bb.n_eval_episodes)
@@ -156,8 +156,8 @@ def range_comparison(b: Basis, t: Table2, ranges: dict[str, tuple[float, float]]
     ranges = candidate_ranges(b, t) if ranges is None else ranges
     rows = {}
     for name, (lo, hi) in ranges.items():
-        lower, upper2 = causal_bounds(b.labels, b.returns, lo, hi, b.k, expert_optimal=False)
+        lower, upper3 = causal_bounds(b.labels, b.returns, lo, hi, b.k, expert_optimal=False)
         rows[name] = {"V_l": lo, "V_u": hi, **{f"l_{k}": lower[k] for k in range(b.k)},
-                      **{f"h_{k} eq. (3)": upper2[k] for k in range(b.k)},
-                      "bounds hold": bool(np.all((lower <= t.true_value) & (t.true_value <= upper2)))}
+                      **{f"h_{k} eq. (3)": upper3[k] for k in range(b.k)},
+                      "bounds hold": bool(np.all((lower <= t.true_value) & (t.true_value <= upper3)))}
     return pd.DataFrame(rows).T.infer_objects().round(3)

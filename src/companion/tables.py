@@ -116,7 +116,7 @@ def table2_frame(t, paper: bool = True):
         rows[f"mu_{k} (ours)"] = {"P(mu_k)": t.p[k], "E[V|mu_k]": t.empirical_mean[k],
                                   "E[V|do(mu_k)]": t.true_value[k], "SE": t.true_value_se[k],
                                   "E[V|do(expert)]": t.expert_value[k], "l_k": t.lower[k],
-                                  "h_k eq. (4)": t.upper[k], "h_k eq. (3)": t.upper2[k]}
+                                  "h_k eq. (4)": t.upper[k], "h_k eq. (3)": t.upper3[k]}
         if paper and k < 2:
             q = PAPER_TABLE2
             rows[f"mu_{k} (paper, quoted)"] = {"E[V|mu_k]": q["empirical_mean"][k], "E[V|do(mu_k)]": q["true_value"][k],

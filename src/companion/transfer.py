@@ -59,7 +59,7 @@ class TransferBudget:
 
 
 BUDGETS = {
-    "ci": TransferBudget(trials=4, episodes=60, eval_every=20, eval_per_context=10,
+    "ci": TransferBudget(trials=6, episodes=60, eval_every=20, eval_per_context=10,
                          sensitivity_trials=40, pool_per_context=40),
     "full": TransferBudget(trials=30, episodes=300, eval_every=25, eval_per_context=25,
                            sensitivity_trials=200, pool_per_context=200),

@@ -49,7 +49,7 @@ def plot_table2(ax, t: Table2, zoom: bool = False, legend: bool = True) -> None:
     means and the caps h_k, where the reversal of the trap shows; the lower bounds run off it."""
     for k in range(len(t.p)):
         first = k == 0
-        ax.plot([k - 0.2] * 2, [t.lower2[k], t.upper2[k]], color="0.6", lw=2,
+        ax.plot([k - 0.2] * 2, [t.lower3[k], t.upper3[k]], color="0.6", lw=2,
                 label="$[l_k, h_k]$, eq. (3)" if first else None)
         ax.plot([k - 0.05] * 2, [t.lower[k], t.upper[k]], color="black", lw=5, alpha=0.5,
                 label="$[l_k, h_k]$, eq. (4)" if first else None)
