@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from companion import study
+from companion import intersect, study, studymap
 from companion.bounds import intersect_bounds
 from companion.study import Cell, StudyBudget, simulate
 from companion.ucb import CausalUCB, cap_binds_until
@@ -72,11 +72,11 @@ def test_binds_until_matches_cap_binds_until():
 
 def test_prune_threshold_matches_simulated_pruning():
     model = Cell().model()
-    q = study.prune_threshold(model)
+    q = intersect.prune_threshold(model)
     assert q == pytest.approx(12 / 12.5)
     lo_hi = [model.causal_bounds(0.0, 12.0, expert_optimal=True)]
     for arm, share in ((1, q + 0.01), (0, q + 0.01)):
-        lo_hi.append(study.cautious_driver(model, arm, share).causal_bounds(0.0, 12.0, False))
+        lo_hi.append(intersect.cautious_driver(model, arm, share).causal_bounds(0.0, 12.0, False))
     lower, upper = intersect_bounds(*lo_hi)
     assert upper[0] < lower[1]
 
@@ -100,7 +100,7 @@ def test_bad_simulator_input_raises():
     with pytest.raises(ValueError, match="shape"):
         simulate(np.zeros((5, 2)))
     with pytest.raises(ValueError, match="share=1.5"):
-        study.cautious_driver(Cell().model(), 0, 1.5)
+        intersect.cautious_driver(Cell().model(), 0, 1.5)
 
 
 def test_ratio_interval_contains_estimate():
@@ -115,7 +115,7 @@ def test_ratio_interval_contains_estimate():
 @pytest.fixture(scope="module")
 def tiny_map(monkeypatch_module):
     monkeypatch_module.setitem(study.BUDGETS, "ci", TINY)
-    return study.bandit_map("ci")
+    return studymap.bandit_map("ci")
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +131,7 @@ FACTORS = ("p_context", "accuracy", "n_records", "scale", "tie", "bound", "gap",
 def test_json_schema(tiny_map, tmp_path, monkeypatch):
     monkeypatch.setitem(study.BUDGETS, "ci", TINY)
     path = tmp_path / "study.json"
-    assert study.main(["--profile", "ci", "--json", str(path)]) == 0
+    assert studymap.main(["--profile", "ci", "--json", str(path)]) == 0
     doc = json.loads(path.read_text())
     assert set(doc) == {"bandit", "racing"} and doc["racing"] == []
     assert len(doc["bandit"]) == len(tiny_map["bandit"]) + len(tiny_map["intersected"])

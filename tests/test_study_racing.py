@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from companion import basis, drivers, experts, headroom, profiles, racemap, racing, study
+from companion import basis, drivers, experts, headroom, profiles, racemap, racing, study, studymap
 from companion.plotting import headroom as fig
 from companion.rollout import evaluate
 from standins import stand_in_setup
@@ -87,7 +87,7 @@ def _cells():
 
 
 def test_json_schema():
-    doc = json.loads(json.dumps(study.to_json({"bandit": []}, racing=_cells())))
+    doc = json.loads(json.dumps(studymap.to_json({"bandit": []}, racing=_cells())))
     assert set(doc) == {"bandit", "racing"}
     for cell in doc["racing"]:
         assert {"p_context", "estimate", "lo", "hi", "n", "measure", *racemap.TABLE_FIELDS} <= set(cell)

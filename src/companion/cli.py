@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import basis, experts, headroom, oracle, profiles, racemap, reference, results, search, study, table2
+from . import basis, experts, headroom, oracle, profiles, racemap, reference, results, search, studymap, table2
 from .display import show_progress
 from .plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
 
@@ -104,7 +104,7 @@ def cmd_transfer(args) -> int:
 
 
 def cmd_study(args) -> int:
-    doc = study.to_json(study.bandit_map(args.profile), racing=racemap.racing_map(args.profile))
+    doc = studymap.to_json(studymap.bandit_map(args.profile), racing=racemap.racing_map(args.profile))
     print(f"study: {len(doc['bandit'])} bandit cells, {len(doc['racing'])} racing cells")
     _write_json(args, doc)
     return 0
@@ -122,7 +122,7 @@ def cmd_all(args) -> int:
              ("headroom", lambda: headroom.references(p, progress=progress)),
              ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
              ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress)),
-             ("bandit map", lambda: study.bandit_map(p)),
+             ("bandit map", lambda: studymap.bandit_map(p)),
              ("racing map", lambda: racemap.racing_map(p)),
              *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
                for q in racemap.ONLINE_P]]

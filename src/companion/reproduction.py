@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import (artifacts, bandit, basis, bounds, claims, cli, display, drivers, errata, experts,  # noqa: F401
-               finetune, headroom, oracle, paper, plotting, profiles, racemap, racing, reference, replay, results,
-               rollout, search, study, table2, tables, transfer, ucb)
+from . import (artifacts, bandit, basis, batch, bounds, claims, cli, display, drivers, errata, experts,  # noqa: F401
+               finetune, headroom, intersect, oracle, paper, plotting, profiles, racemap, racing, reference, replay,
+               results, rollout, search, study, studymap, table2, tables, transfer, ucb)
 
 from .bandit import example1
 from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
@@ -90,7 +90,10 @@ LAYOUT = {
     "replay": ("idea", "Algorithm 1 (frozen arms)", "07_transfer"),
     "claims": ("idea", "Fig. 2b's claims", "07_transfer"),
     "results": ("idea", "Fig. 2b", "07_transfer"),
-    "study": ("idea", "beyond the paper: the bandit map", "08_when_bounds_help"),
+    "batch": ("idea", "Algorithm 1, lines 1-8, on many runs at once", "03_causal_ucb"),
+    "study": ("idea", "beyond the paper: the cells of the bandit map", "08_when_bounds_help"),
+    "intersect": ("idea", "Algorithm 1, line 1 with intersected bounds", "08_when_bounds_help"),
+    "studymap": ("idea", "beyond the paper: the bandit map, cached", "08_when_bounds_help"),
     "racemap": ("idea", "beyond the paper: the racing map", "08_when_bounds_help"),
     "headroom": ("idea", "beyond the paper: references for pi*", "08_when_bounds_help"),
     "errata": ("idea", "Algorithm 1, Theorem 1 as printed", "09_errata"),

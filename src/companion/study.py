@@ -7,11 +7,10 @@ interval over seeds, as P(U), the expert's accuracy, the number of expert record
 the exploration scale, the tie rule, the bound (eq. (3) or eq. (4) of the paper) and
 the gap between the arms vary.
 
-:func:`simulate` is Algorithm 1's arm selection (as :class:`companion.ucb.CausalUCB`)
-run on many seeds at once with NumPy: the same floating-point operations in the same
-order, so it reproduces ``CausalUCB``'s arm sequences exactly (``tests/test_study.py``).
-Each grid is one top-level function returning JSON-ready rows; :func:`bandit_map`
-collects them and :func:`main` writes ``{"bandit": [...], "racing": []}``.
+Algorithm 1's arm selection runs on many seeds at once (:func:`companion.batch.simulate`,
+exact to ``CausalUCB``). Each grid is one top-level function returning JSON-ready rows;
+:mod:`companion.studymap` collects and caches them, :mod:`companion.intersect` adds the
+intersected bounds.
 
 Seeds: seed ``s`` draws the episodes (context and reward noise) exactly as
 :func:`companion.bandit.run_policy` does for seed ``s``, so Algorithm 1 and UCB meet the
@@ -22,20 +21,14 @@ interval; the random tie rule draws from ``TIE_SEED + s``.
 
 from __future__ import annotations
 
-import argparse
-import json
-import math
-import sys
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import numpy as np
-from joblib import Parallel, delayed
 
-from . import artifacts
 from .bandit import BanditModel, example1
 from .bounds import causal_bounds
-from .profiles import PROFILES, current, jobs, select
+from .batch import simulate
+from .profiles import select
 from .ucb import TIE_RULES, cap_binds_until
 
 BOUNDS = ("eq3", "eq4")
@@ -74,84 +67,6 @@ BUDGETS = {"ci": StudyBudget(seeds=200, horizon=2_000, records=2_000,
 def budget(profile: str | None = None) -> StudyBudget:
     """The study's budgets for the profile in force (``$COMPANION_PROFILE``)."""
     return select(BUDGETS, profile)
-
-
-# ---- the vectorised Algorithm 1 ---------------------------------------------------------
-def _log_table(horizon: int) -> np.ndarray:
-    # f(i) = log i with math.log, the very function CausalUCB calls (np.log may differ by an ulp)
-    return np.array([0.0] + [math.log(i) for i in range(1, horizon + 1)])
-
-
-def simulate(values: np.ndarray, lower=None, upper=None, scale: float = 1.0, tie: str = "mean",
-             tie_draws: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Algorithm 1's arm selection (lines 1-8, running means, ``f(i) = log i``) on many runs at once.
-
-    :param values: the return arm ``k`` would pay in round ``t`` of run ``s``, shape ``(S, T, K)``.
-    :param lower: ``l_k``, shape ``(K,)`` or ``(S, K)``; default ``-inf`` (plain UCB).
-    :param upper: ``h_k``, same shapes; default ``+inf``.
-    :param scale: ``H_k = V_hat_k + sqrt(2 scale log(i) / T_k)``, as in ``CausalUCB``.
-    :param tie: ``"mean"``, ``"random"`` or ``"index"``, as in ``CausalUCB``.
-    :param tie_draws: uniforms in ``[0, 1)``, shape ``(S, T)``, for ``tie="random"``: a tie
-        among ``n`` arms in round ``t`` goes to the ``floor(u * n)``-th of them.
-    :returns: ``arms`` (S, T), ``changed`` (S, T) whether the capped choice differs from the
-        plain argmax of ``H_k`` in that state, ``tied`` (S, T) whether several arms shared the
-        highest capped index, ``active`` (S, K) the arms left by line 1.
-    """
-    values = np.asarray(values, dtype=float)
-    if values.ndim != 3 or 0 in values.shape:
-        raise ValueError(f"values must have shape (runs, rounds, arms), got {values.shape}")
-    S, T, K = values.shape
-    if tie not in TIE_RULES:
-        raise ValueError(f"tie={tie!r} is not one of {TIE_RULES}")
-    if not (np.isfinite(scale) and scale > 0):
-        raise ValueError(f"scale={scale} must be a finite number > 0")
-    lo = np.broadcast_to(np.full(K, -np.inf) if lower is None else np.asarray(lower, float), (S, K))
-    hi = np.broadcast_to(np.full(K, np.inf) if upper is None else np.asarray(upper, float), (S, K))
-    if np.any(lo > hi):
-        raise ValueError("lower > upper for some arm: the bounds disagree")
-    if tie == "random":
-        if tie_draws is None or np.shape(tie_draws) != (S, T):
-            raise ValueError(f"tie='random' needs tie_draws of shape {(S, T)}")
-        tie_draws = np.asarray(tie_draws, dtype=float)
-    # line 1: remove every arm k with h_k < l_max
-    active = ~(hi < lo.max(axis=1, keepdims=True))
-    n_active = active.sum(axis=1)
-    cap = np.where(active, hi, -np.inf)
-    flog = _log_table(T)
-    means, counts = np.zeros((S, K)), np.zeros((S, K), dtype=np.int64)
-    arms = np.empty((S, T), dtype=np.int8 if K < 128 else np.int64)
-    changed, tied = np.zeros((S, T), dtype=bool), np.zeros((S, T), dtype=bool)
-    rows = np.arange(S)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for t in range(T):
-            unpulled = active & (counts == 0)
-            line2 = unpulled.any(axis=1)           # line 2: each remaining arm once, in order
-            i = np.maximum(t - n_active + 1, 1)    # the paper's episode index
-            f = flog[np.minimum(i, T)]
-            # eq. (2): H_k(i) = V_hat_k(i-1) + sqrt(2 scale f(i) / T_k(i-1))
-            H = np.where(counts > 0, means + np.sqrt(2.0 * scale * f[:, None] / counts), np.inf)
-            H = np.where(active, H, -np.inf)
-            capped = np.minimum(H, cap)              # line 4: min{H_k, h_k}
-            best = capped.max(axis=1, keepdims=True)
-            ties = capped == best                    # line 5: argmax, then the tie rule
-            n_ties = ties.sum(axis=1)
-            if tie == "index":
-                k = ties.argmax(axis=1)
-            elif tie == "mean":
-                m = np.where(ties, means, -np.inf)
-                k = (ties & (means == m.max(axis=1, keepdims=True))).argmax(axis=1)
-            else:
-                j = np.floor(tie_draws[:, t] * n_ties).astype(np.int64)
-                k = (np.cumsum(ties, axis=1) > j[:, None]).argmax(axis=1)
-            k = np.where(line2, unpulled.argmax(axis=1), k)
-            changed[:, t] = ~line2 & (H.argmax(axis=1) != k)
-            tied[:, t] = ~line2 & (n_ties > 1)
-            v = values[rows, t, k]
-            c, mk = counts[rows, k], means[rows, k]
-            means[rows, k] = np.where(c == 0, v, mk + (v - mk) / (c + 1))  # line 7, running mean
-            counts[rows, k] = c + 1                                       # line 8
-            arms[:, t] = k
-    return {"arms": arms, "changed": changed, "tied": tied, "active": active}
 
 
 # ---- settings around Example 1 ---------------------------------------------------------
@@ -452,158 +367,3 @@ def tie_rules(B: StudyBudget, scale: float = 144.0) -> dict[str, dict]:
     out = {t: run_cell(Cell(tie=t, scale=scale), B, runs) for t in TIE_RULES}
     out["plain UCB"] = {"regret_ucb": out["mean"]["regret_ucb"], "n": B.seeds, "horizon": B.horizon}
     return out
-
-
-def cautious_driver(model: BanditModel, arm: int, share: float) -> BanditModel:
-    """The same world with a context-blind driver who plays ``arm`` with probability ``share``."""
-    if not 0 <= share <= 1:
-        raise ValueError(f"share={share!r} must lie in [0, 1]")
-    K = model.n_arms
-    row = np.full(K, (1 - share) / (K - 1))
-    row[arm] = share
-    return BanditModel(model.p_context, model.rewards, np.tile(row, (model.n_contexts, 1)))
-
-
-def prune_threshold(model: BanditModel, noise: float = NOISE) -> float:
-    """Derived: the share q above which intersected bounds prune the worse arm (exact data).
-
-    A context-blind driver who plays arm ``k`` with probability ``q`` gives eq. (3)
-    ``h_k = q E[r|do(k)] + (1 - q) V_u`` and ``l_k = q E[r|do(k)] + (1 - q) V_l``; with one
-    such driver per arm, line 1 removes the worse arm ``w`` when
-    ``q v_w + (1 - q) V_u < q v_b + (1 - q) V_l``, i.e. ``q > (V_u - V_l) / (V_u - V_l + v_b - v_w)``.
-    """
-    v_l, v_u = value_range(model, noise)
-    v = model.interventional_means()
-    return float((v_u - v_l) / (v_u - v_l + v.max() - v.min()))
-
-
-SHARES = (0.8, 0.9, 0.94, 0.95, 0.97, 0.99)
-
-
-def grid_intersected(B: StudyBudget, shares=SHARES, scale: float = 144.0,
-                     runs: _Runs | None = None) -> list[dict]:
-    """Intersected bounds: the expert's eq. (4) bounds with eq. (3) bounds of two cautious drivers.
-
-    Each driver ignores the context and plays one arm with probability ``share``; each of
-    the three datasets has ``B.records`` records per seed, from the world of Example 1, so
-    every bound is valid for the learner. Line 1 prunes when the share exceeds
-    :func:`prune_threshold`; below it, the driver of the worse arm still caps that arm.
-    """
-    runs = runs or _Runs(range(B.seeds), B.horizon)
-    base = Cell(scale=scale)
-    model = base.model()
-    truth = model.interventional_means()
-    best, sub = int(truth.argmax()), int(truth.argmin())
-    values, ucb = runs.values(model), runs.ucb(model, scale)
-    rows = []
-    for q in shares:
-        sources = [runs.bounds(model, B.records, "eq4")]
-        for j, arm in enumerate((best, sub)):
-            driver = cautious_driver(model, arm, q)
-            seeds = [DATA_SEED * (j + 2) + s for s in runs.seeds]
-            sources.append(data_bounds(driver, B.records, seeds, "eq3"))
-        lower = np.max([lo for lo, _ in sources], axis=0)
-        upper = np.min([hi for _, hi in sources], axis=0)
-        # sampled bounds are valid only up to sampling error: where the datasets disagree
-        # (an empty intersection), we pin the arm at the midpoint and count the run
-        disagree = lower > upper
-        mid = (lower + upper) / 2
-        lower, upper = np.where(disagree, mid, lower), np.where(disagree, mid, upper)
-        out = simulate(values, lower, upper, scale=scale, tie="mean")
-        alg = regret_of(model, out["arms"])
-        est, lo, hi = ratio_interval(alg, ucb, B.boot)
-        h = upper.mean(axis=0)
-        rows.append({**_factors(base, B), "panel": "intersected", "share": float(q),
-                     "gap": float(truth[1] - truth[0]), "best_arm": best,
-                     "estimate": est, "lo": lo, "hi": hi, "n": len(runs.seeds), "horizon": runs.horizon,
-                     "regret_alg1": float(alg.mean()), "regret_ucb": float(ucb.mean()),
-                     "h_best": float(h[best]), "h_sub": float(h[sub]), "value_best": float(truth[best]),
-                     "l_best": float(lower.mean(axis=0)[best]),
-                     "helps_until": float(np.minimum(windows(lower, upper, truth, scale, 100 * runs.horizon)[0],
-                                                     runs.horizon).mean()),
-                     "pruned": float((~out["active"]).any(axis=1).mean()),
-                     "changed": float(out["changed"].mean()), "tied": float(out["tied"].mean()),
-                     "prune_threshold": prune_threshold(model),
-                     "disagree": float(disagree.any(axis=1).mean())})
-    return rows
-
-
-def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
-    """Every bandit grid of the study under ``profile``: ``{"bandit": rows, "intersected": rows}``.
-
-    ``bandit`` holds the four panels of :data:`PANELS` and chapter 03's tie x scale x arm
-    order table (panel ``"tie x scale x order"``). Cached: the key is the budget and the
-    code of this module and of what it imports.
-    """
-    B = budget(profile)
-    params = {"budget": asdict(B), "code": artifacts.code_key(__name__)}
-
-    def build(folder: Path) -> None:
-        (folder / "map.json").write_text(json.dumps(_bandit_map(B, jobs(None))))
-
-    return artifacts.cached("study-bandit", params, build, lambda f: json.loads((f / "map.json").read_text()),
-                            verbose=False)
-
-
-def _swapped(B: StudyBudget) -> list[dict]:
-    rows = grid_tie_scale(B, orders=("best=0",))
-    for r in rows:
-        r["panel"] = "tie x scale x order"
-    return rows
-
-
-def _panels(B: StudyBudget, which: tuple[str, ...]) -> list[list[dict]]:
-    grids = {"p_context x accuracy": grid_p_context_accuracy, "n_records x scale": grid_records_scale,
-             "gap x bound": grid_gap_bound, "tie x scale": grid_tie_scale, "tie x scale x order": _swapped,
-             "intersected": lambda b: grid_intersected(b)}
-    return [grids[w](B) for w in which]
-
-
-GROUPS = (("p_context x accuracy", "tie x scale"),
-          ("n_records x scale", "gap x bound", "tie x scale x order", "intersected"))
-"""the panels in two groups of about equal cost, one per process with two jobs"""
-
-
-def _bandit_map(B: StudyBudget, jobs: int = 1) -> dict[str, list[dict]]:
-    # every cell draws its episodes, records and tie uniforms from its seeds alone, so the
-    # rows do not depend on how the panels are split between processes
-    if jobs > 1:
-        parts = Parallel(n_jobs=2)(delayed(_panels)(B, g) for g in GROUPS)
-    else:
-        parts = [_panels(B, g) for g in GROUPS]
-    got = dict(zip([w for g in GROUPS for w in g], [rows for part in parts for rows in part]))
-    rows = [r for w in ("p_context x accuracy", "n_records x scale", "gap x bound", "tie x scale",
-                        "tie x scale x order") for r in got[w]]
-    return {"bandit": rows, "intersected": got["intersected"]}
-
-
-def to_json(result: dict, racing: list | None = None) -> dict:
-    """The study's JSON document: ``{"bandit": [...], "racing": [...]}`` (intersected cells in ``bandit``)."""
-    return {"bandit": list(result.get("bandit", [])) + list(result.get("intersected", [])),
-            "racing": list(racing or [])}
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m companion study",
-                                description="When do the causal bounds help? (bandit map)")
-    p.add_argument("--profile", choices=PROFILES, default=None,
-                   help="budget profile (default: $COMPANION_PROFILE or full)")
-    p.add_argument("--json", metavar="PATH", default=None, help="write the map as JSON")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m companion study --profile ci --json F``: run the map, write the JSON."""
-    args = build_parser().parse_args(argv)
-    doc = to_json(bandit_map(current(args.profile)))
-    n = len(doc["bandit"])
-    if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=1))
-        print(f"study: {n} bandit cells written to {args.json}")
-    else:
-        print(f"study: {n} bandit cells (use --json PATH to save them)")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

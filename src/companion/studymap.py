@@ -1,0 +1,105 @@
+"""The bandit map of chapter 08: every grid of :mod:`companion.study`, cached, and its command.
+
+:func:`bandit_map` runs the four panels of :data:`companion.study.PANELS`, chapter 03's
+tie x scale x arm order table and the intersected bounds of :mod:`companion.intersect`
+(two processes with two jobs: the rows do not depend on the split), and caches them as
+one artifact keyed by the budget and the code. :func:`main` is
+``python -m companion.studymap --profile ci --json F``; the command line's ``study``
+stage adds the racing map (:mod:`companion.racemap`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from joblib import Parallel, delayed
+
+from . import artifacts
+from .intersect import grid_intersected
+from .profiles import PROFILES, current, jobs
+from .study import (StudyBudget, budget, grid_gap_bound, grid_p_context_accuracy, grid_records_scale,
+                    grid_tie_scale)
+
+def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
+    """Every bandit grid of the study under ``profile``: ``{"bandit": rows, "intersected": rows}``.
+
+    ``bandit`` holds the four panels of :data:`PANELS` and chapter 03's tie x scale x arm
+    order table (panel ``"tie x scale x order"``). Cached: the key is the budget and the
+    code of this module and of what it imports.
+    """
+    B = budget(profile)
+    params = {"budget": asdict(B), "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        (folder / "map.json").write_text(json.dumps(_bandit_map(B, jobs(None))))
+
+    return artifacts.cached("study-bandit", params, build, lambda f: json.loads((f / "map.json").read_text()),
+                            verbose=False)
+
+
+def _swapped(B: StudyBudget) -> list[dict]:
+    rows = grid_tie_scale(B, orders=("best=0",))
+    for r in rows:
+        r["panel"] = "tie x scale x order"
+    return rows
+
+
+def _panels(B: StudyBudget, which: tuple[str, ...]) -> list[list[dict]]:
+    grids = {"p_context x accuracy": grid_p_context_accuracy, "n_records x scale": grid_records_scale,
+             "gap x bound": grid_gap_bound, "tie x scale": grid_tie_scale, "tie x scale x order": _swapped,
+             "intersected": lambda b: grid_intersected(b)}
+    return [grids[w](B) for w in which]
+
+
+GROUPS = (("p_context x accuracy", "tie x scale"),
+          ("n_records x scale", "gap x bound", "tie x scale x order", "intersected"))
+"""the panels in two groups of about equal cost, one per process with two jobs"""
+
+
+def _bandit_map(B: StudyBudget, jobs: int = 1) -> dict[str, list[dict]]:
+    # every cell draws its episodes, records and tie uniforms from its seeds alone, so the
+    # rows do not depend on how the panels are split between processes
+    if jobs > 1:
+        parts = Parallel(n_jobs=2)(delayed(_panels)(B, g) for g in GROUPS)
+    else:
+        parts = [_panels(B, g) for g in GROUPS]
+    got = dict(zip([w for g in GROUPS for w in g], [rows for part in parts for rows in part]))
+    rows = [r for w in ("p_context x accuracy", "n_records x scale", "gap x bound", "tie x scale",
+                        "tie x scale x order") for r in got[w]]
+    return {"bandit": rows, "intersected": got["intersected"]}
+
+
+def to_json(result: dict, racing: list | None = None) -> dict:
+    """The study's JSON document: ``{"bandit": [...], "racing": [...]}`` (intersected cells in ``bandit``)."""
+    return {"bandit": list(result.get("bandit", [])) + list(result.get("intersected", [])),
+            "racing": list(racing or [])}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m companion.studymap",
+                                description="When do the causal bounds help? (bandit map)")
+    p.add_argument("--profile", choices=PROFILES, default=None,
+                   help="budget profile (default: $COMPANION_PROFILE or full)")
+    p.add_argument("--json", metavar="PATH", default=None, help="write the map as JSON")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m companion study --profile ci --json F``: run the map, write the JSON."""
+    args = build_parser().parse_args(argv)
+    doc = to_json(bandit_map(current(args.profile)))
+    n = len(doc["bandit"])
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"study: {n} bandit cells written to {args.json}")
+    else:
+        print(f"study: {n} bandit cells (use --json PATH to save them)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
