@@ -161,10 +161,16 @@ def prebuild(calls, jobs: int) -> None:
     caller's own calls build the stages in order. Results do not depend on it."""
     calls = list(calls)
     if jobs > 1 and len(calls) > 1:
-        Parallel(n_jobs=min(jobs, len(calls)))(delayed(_discard)(fn, *args) for fn, args in calls)
+        # joblib reuses its worker processes, which keep the environment they started with:
+        # send the switches that decide where and what is built with every call
+        env = {k: v for k, v in os.environ.items() if k.startswith("COMPANION_")}
+        Parallel(n_jobs=min(jobs, len(calls)))(delayed(_discard)(env, fn, *args) for fn, args in calls)
 
 
-def _discard(fn, *args) -> None:
+def _discard(env: dict, fn, *args) -> None:
+    for k in [k for k in os.environ if k.startswith("COMPANION_") and k not in env]:
+        del os.environ[k]
+    os.environ.update(env)
     fn(*args)
 
 
