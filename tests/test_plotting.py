@@ -266,3 +266,13 @@ def test_every_figure_function_has_a_test():
     assert len(functions) > 20   # the plotting modules were found
     untested = [f"{m}.{n}" for m, n in functions if not re.search(rf"\b{n}\(", calls)]
     assert not untested, f"figure functions without a test: {untested}"
+
+
+def test_range_frame_returns_the_table_for_reading():
+    import pandas as pd
+
+    from companion import tables
+
+    frame = pd.DataFrame({"V_l": [-7.947436, 0.0], "bounds hold": [True, False]}, index=["data", "rewards"])
+    out = tables.range_frame(frame)
+    assert out is not None and list(out["bounds hold"]) == ["yes", "no"] and out.loc["data", "V_l"] == "-7.95"

@@ -175,3 +175,10 @@ def test_intersected_figure_smoke(tiny_map):
     plot_intersected(ax, tiny_map["intersected"])
     assert ax.get_yscale() == "log"
     plt.close(fig)
+
+
+def test_tie_scale_grid_in_two_processes_gives_the_same_rows():
+    B = StudyBudget(seeds=4, horizon=60, records=200, n_records=(20,), boot=50)
+    one = study.grid_tie_scale(B, orders=study.ORDERS, scales=(1.0, 144.0))
+    two = study.grid_tie_scale(B, orders=study.ORDERS, scales=(1.0, 144.0), jobs=2)
+    assert one == two and len(one) == 2 * 3 * 2

@@ -55,7 +55,7 @@ class OracleBudget:
                 raise ValueError(f"OracleBudget.{name}={getattr(self, name)} must be >= 1")
 
 
-BUDGETS = {"ci": OracleBudget(steps=100_000, eval_per_context=10),
+BUDGETS = {"ci": OracleBudget(steps=40_960, eval_per_context=10),
            "full": OracleBudget(steps=300_000, eval_per_context=25)}
 
 

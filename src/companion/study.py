@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from joblib import Parallel, delayed
 
 from .bandit import BanditModel, example1
 from .bounds import causal_bounds
@@ -344,8 +345,13 @@ def grid_records_scale(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
 
 
 def grid_tie_scale(B: StudyBudget, runs: _Runs | None = None, orders=("best=1",),
-                   scales=SCALES) -> list[dict]:
-    """The tie rule x the exploration scale (x the arm order, for chapter 03's table)."""
+                   scales=SCALES, jobs: int = 1) -> list[dict]:
+    """The tie rule x the exploration scale (x the arm order, for chapter 03's table).
+    With ``jobs`` > 1 and two orders, each order runs in its own process (same rows)."""
+    if jobs > 1 and len(orders) > 1:
+        parts = Parallel(n_jobs=min(jobs, len(orders)))(
+            delayed(grid_tie_scale)(B, None, (o,), scales) for o in orders)
+        return [r for part in parts for r in part]
     cells = [Cell(tie=t, scale=s, order=o) for o in orders for t in TIE_RULES for s in scales]
     return _grid(B, cells, "tie x scale", runs)
 

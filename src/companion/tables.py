@@ -178,6 +178,8 @@ def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
             out[col] = np.where(out[col].astype(bool), "yes", "no")
         else:
             out[col] = [figures(float(v)) for v in out[col]]
+    return out
+
 
 def racing_map_frame(cells):
     """One row per P(U = 0) of :func:`companion.racemap.racing_map`: the Table 2 numbers

@@ -65,7 +65,7 @@ def plot_racing_gain(ax: Axes, cells: Sequence[dict], measure: str = "worse_shar
 
 def racing_map_figure(cells: Sequence[dict]) -> plt.Figure:
     """The racing map: Table 2 across P(U = 0), and the frozen-arm gain in worse-arm share and regret."""
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 10.5), constrained_layout=True)   # the column's width
     plot_racing_table(axes[0], cells)
     plot_racing_gain(axes[1], cells, "worse_share")
     plot_racing_gain(axes[2], cells, "regret")

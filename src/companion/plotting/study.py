@@ -24,10 +24,16 @@ NORM = LogNorm(vmin=1 / 8, vmax=8)
 """colour scale of the ratio: log-symmetric around 1 (white), blue below (Alg. 1 better)"""
 
 
+FACTORS = {"p_context": "P(U = 0)", "accuracy": "expert's accuracy", "n_records": "expert records N",
+           "scale": "exploration scale", "tie": "tie rule", "gap": "gap E[r|do(1)] - E[r|do(0)]", "bound": "bound"}
+"""human names of the map's factors"""
+VALUES = {"eq3": "eq. (3)", "eq4": "eq. (4)", "mean": "higher mean", "random": "random", "index": "lower index"}
+
+
 def _label(value) -> str:
     if isinstance(value, float):
         return f"{value:g}"
-    return str(value)
+    return VALUES.get(str(value), str(value))
 
 
 def plot_map_panel(ax: Axes, rows: Sequence[dict], x: str, y: str, title: str = "") -> None:
@@ -62,10 +68,10 @@ def plot_map_panel(ax: Axes, rows: Sequence[dict], x: str, y: str, title: str = 
     im = ax.imshow(grid, cmap="RdBu_r", norm=NORM, origin="lower", aspect="auto")
     ax.set_xticks(range(len(xs)), [_label(v) for v in xs], fontsize=FONT)
     ax.set_yticks(range(len(ys)), [_label(v) for v in ys], fontsize=FONT)
-    ax.set_xlabel(x, fontsize=FONT)
-    ax.set_ylabel(y, fontsize=FONT)
+    ax.set_xlabel(FACTORS.get(x, x), fontsize=FONT)
+    ax.set_ylabel(FACTORS.get(y, y), fontsize=FONT)
     ax.grid(False)
-    ax.set_title(title or f"{y} x {x}", fontsize=FONT + 1)
+    ax.set_title(title or f"{FACTORS.get(y, y)} x {FACTORS.get(x, x)}", fontsize=FONT + 1)
     bar = ax.figure.colorbar(im, ax=ax, fraction=0.05, pad=0.02)
     ticks = [1 / 8, 1 / 4, 1 / 2, 1, 2, 4, 8]
     bar.set_ticks(ticks, labels=["1/8", "1/4", "1/2", "1", "2", "4", "8"])
@@ -82,14 +88,13 @@ def map_figure(rows: Sequence[dict], panels: dict[str, tuple[str, str]]) -> plt.
     if not panels:
         raise ValueError("panels is empty: nothing to draw")
     n = len(panels)
-    cols = 2 if n > 1 else 1
-    fig, axes = plt.subplots((n + 1) // 2, cols, figsize=(7.2 * cols, 5.4 * ((n + 1) // 2)),
-                             squeeze=False)
+    # one column, as wide as the book's text column, so that 10 pt stays 10 pt on the page
+    fig, axes = plt.subplots(n, 1, figsize=(7.0, 5.2 * n), squeeze=False)
     for ax, (name, (x, y)) in zip(axes.ravel(), panels.items()):
         cells = [r for r in rows if r.get("panel") == name]
         if not cells:
             raise ValueError(f"no rows for panel {name!r}")
-        plot_map_panel(ax, cells, x, y, title=name)
+        plot_map_panel(ax, cells, x, y, title=f"{FACTORS.get(y, y)} against {FACTORS.get(x, x)}")
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.tight_layout()

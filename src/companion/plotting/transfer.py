@@ -33,7 +33,7 @@ def _reference_lines(ax, result: TransferResult) -> None:
     _basis_lines(ax, result.basis_values)
 
 
-def plot_transfer(result: TransferResult, stacked: bool = False):
+def plot_transfer(result: TransferResult, stacked: bool = True):
     """Fig. 2b's analogue: per-episode return (smoothed; left, or top if ``stacked``) and
     evaluated output policy (right, or bottom). ``stacked`` draws the panels one above the
     other at the width of the book's column, where every font is shown at 10 pt."""
