@@ -180,7 +180,7 @@ def _page(name: str) -> str:
 
 
 @pytest.mark.parametrize("page, label, caption", [
-    ("book/intro.html", "prob-transfer", "Definition 1"),
+    ("book/intro.html", "prob-transfer", "Problem 1"),
     ("notebooks/01_bandit_example.html", "ex-bandit", "Example 1"),
     ("notebooks/02_causal_bounds.html", "thm-bounds", "Theorem 1"),
 ])
