@@ -8,6 +8,11 @@ tested explicitly, with ``jobs=`` or a dask cluster. The stand-ins live in stand
 import shutil
 
 import pytest
+from hypothesis import settings
+
+# property tests draw the same examples on every run (the suite is a regression test)
+settings.register_profile("companion", derandomize=True, deadline=None)
+settings.load_profile("companion")
 
 from companion import experts, table2
 from standins import STAND_IN, TINY, TINY_BASIS, TINY_PPO

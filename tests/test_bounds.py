@@ -126,7 +126,9 @@ def test_eq2_always_contains_the_true_effect(m):
     truth = m.interventional_means()
     lo, hi = m.causal_bounds(0.0, 1.0, expert_optimal=False)
     assert np.all(lo <= truth + 1e-12) and np.all(truth <= hi + 1e-12)
-    assert not pruned_arms(lo, hi).any()  # one dataset's bounds never trigger line 1
+    # one dataset's bounds never trigger line 1: h_k >= l_j exactly; where the two are equal
+    # (e.g. one context, an arm the expert plays 20% of the time) rounding may separate them
+    assert not pruned_arms(lo, hi + 1e-12).any()
 
 
 @settings(max_examples=300, deadline=None)
