@@ -60,7 +60,11 @@ def test_sliders_move_the_figure(driver, page: Path):
     from selenium.webdriver.common.by import By
 
     driver.get(page.as_uri())
+    deadline = time.time() + 20   # a long page may still be parsing when get() returns
     figures = driver.find_elements(By.CSS_SELECTOR, ".plotly-graph-div")
+    while not figures and time.time() < deadline:
+        time.sleep(0.2)
+        figures = driver.find_elements(By.CSS_SELECTOR, ".plotly-graph-div")
     assert figures, f"{page.name} holds no plotly figure"
     for i, fig in enumerate(figures):
         before = _wait_state(driver, i)
