@@ -11,6 +11,13 @@ PY       := $(VENV)/bin/python
 PIP_ARGS ?=
 STAMP    := $(VENV)/.installed
 
+# The floating-point code paths, pinned for every process (kernels too) before NumPy or
+# PyTorch loads; companion/numerics.py says why. A value already in the environment wins.
+export ATEN_CPU_CAPABILITY ?= avx2
+export MKL_CBWR ?= AVX2
+export ONEDNN_MAX_CPU_ISA ?= AVX2
+export OPENBLAS_CORETYPE ?= Haswell
+
 .PHONY: book pdf test lab venv browser-deps clean clean-cache
 
 venv: $(STAMP)

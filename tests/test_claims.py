@@ -242,7 +242,7 @@ def test_window_share():
 
 def family() -> list[Claim]:
     rng = np.random.default_rng(12)
-    return adjust([paired_claim("fewer episodes on the worse arm than ucb", "share(Alg. 1) - share(UCB)",
+    return adjust([paired_claim("fewer episodes on the worse arm than plain UCB", "share(Alg. 1) - share(UCB)",
                                 -0.1 + 0.05 * rng.normal(size=10), "<0", unit="share"),
                    paired_claim("few trials", "d", rng.normal(size=5), "<0", test="sign-flip"),
                    Claim("closes half the gap", "closure", ">0", math.nan, math.nan, math.nan,
@@ -265,11 +265,11 @@ def test_frame_and_summary():
     df = frame(claims)
     assert list(df.index) == [c.name for c in claims]
     assert {"effect", "95% interval", "verdict", "trials", "Holm p", "trials for 80% power"} <= set(df.columns)
-    row = df.loc["fewer episodes on the worse arm than ucb"]
+    row = df.loc["fewer episodes on the worse arm than plain UCB"]
     assert row["verdict"] == "holds" and row["trials"] == "10" and row["effect"].endswith(" share")
     assert df.loc["few trials", "95% interval"] == "[-inf, inf]"
     text = summary(claims)
-    assert text.count("\n- ") == 2 and "*fewer episodes on the worse arm than ucb*: **holds**" in text
+    assert text.count("\n- ") == 2 and "*fewer episodes on the worse arm than plain UCB*: **holds**" in text
     assert "80% power" in text
     with pytest.raises(ValueError, match="adjust"):
         frame([paired_claim("raw", "d", np.arange(5.0), ">0")])

@@ -12,14 +12,15 @@ from companion import cli
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
                  "transfer": {"methods", "claims", "trials"}, "study": {"bandit", "racing"}, "all": {"stages"},
-                 "check": {"ok", "moved"}}
+                 "check": {"ok", "moved"}, "readme": {"current"}}
+EXTRA_ARGS = {"readme": ["--check"]}   # a test must not rewrite the README
 
 
 @pytest.mark.parametrize("stage", list(EXPECTED_KEYS))
 def test_each_stage_runs_under_ci(stage, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("COMPANION_JOBS", "2")      # the real environment exists in worker processes
     out = tmp_path / f"{stage}.json"
-    assert cli.main([stage, "--profile", "ci", "--json", str(out)]) == 0
+    assert cli.main([stage, "--profile", "ci", "--json", str(out), *EXTRA_ARGS.get(stage, [])]) == 0
     doc = json.loads(out.read_text())
     assert EXPECTED_KEYS[stage] <= set(doc), set(doc)
     assert f"json: {out}" in capsys.readouterr().out

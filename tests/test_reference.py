@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import copy
+import json
 
 import numpy as np
+import pytest
 
 from companion import errata, reference, replay, tables
 from companion.bandit import example1
@@ -72,7 +74,7 @@ def test_deferred_replay_on_stand_in_pools():
     pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
     d = replay.deferred(setup, pools, trials=6, best_arm=1, episodes=100, window=10)
     assert d["causal_ucb"]["window_share"].shape == (6, 10) and d["ucb"]["cumulative"].shape == (6, 100)
-    assert {c.name for c in d["claims"]} == {f"{w} than ucb, {n} episodes" for n in (20, 100)
+    assert {c.name for c in d["claims"]} == {f"{w} than plain UCB, {n} episodes" for n in (20, 100)
                                               for w in ("fewer episodes on the worse arm", "less regret")}
 
 
@@ -81,3 +83,27 @@ def test_transfer_frame_marks_censored_counts():
     frame = tables.transfer_frame(res.table(), res.episodes + 10)
     assert list(frame.index) == ["Algorithm 1", "UCB without bounds", "direct imitation"]
     assert frame.loc["direct imitation", "episodes to the best basis policy's level"].startswith("never")
+
+
+def test_the_readme_quotes_the_committed_full_results():
+    """README.md's list of claims is generated from results/reference-full.json; a reference
+    rewritten without the README (or a README edited by hand) fails here."""
+    assert reference.sync_readme(check=True), "run: python -m companion readme"
+
+
+def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
+    ref = json.loads(reference.path("full").read_text())
+    name = next(iter(ref["claims"]))
+    ref["claims"][name]["verdict"] = "refuted" if ref["claims"][name]["verdict"] != "refuted" else "holds"
+    (tmp_path / "ref.json").write_text(json.dumps(ref))
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{reference.BEGIN}\nold\n{reference.END}\nrest\n")
+    assert not reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+    assert reference.sync_readme(readme=readme, reference=tmp_path / "ref.json") is False
+    text = readme.read_text()
+    assert text.startswith("intro\n") and text.endswith("rest\n") and "old" not in text
+    assert f"*{name}*: **{ref['claims'][name]['verdict']}**" in text
+    assert reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+    readme.write_text("no block here\n")
+    with pytest.raises(ValueError, match="must hold the claims block once"):
+        reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")

@@ -176,9 +176,9 @@ def test_result_table_claims_and_json():
     assert table.loc["causal_ucb", "share on worse arm"] == 0
     assert table.loc["ucb", "share on worse arm"] > 0.05
     verdicts = {c.name: c.verdict for c in res.claim_list()}
-    for name in ("fewer episodes on the worse arm than ucb", "beats direct imitation",
-                 "less variance than ucb", "improves on the best basis policy",
-                 "fewer episodes than direct_imitation"):   # DI never gets there
+    for name in ("fewer episodes on the worse arm than plain UCB", "beats direct imitation",
+                 "less variance than plain UCB", "improves on the best basis policy",
+                 "fewer episodes than direct imitation"):   # DI never gets there
         assert verdicts[name] == "holds", name
     assert verdicts["closes half the gap to the reference line"] == "holds"   # 0.4 + 0.1 reaches the line 0.5 (the oracle stands in)
     assert res.halfway == 0.45 and np.isclose(res.found_level, 0.35)

@@ -18,3 +18,7 @@ and the pipeline's own: ``profiles`` (budgets), ``artifacts`` (hash-keyed cache)
 """
 
 __version__ = "0.1.0"
+
+from . import numerics as _numerics
+
+_numerics.pin()   # before NumPy or PyTorch is loaded by this package (see companion.numerics)

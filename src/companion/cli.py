@@ -152,6 +152,17 @@ def cmd_check(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_readme(args) -> int:
+    current = reference.sync_readme(check=args.check)
+    _write_json(args, {"current": current})
+    if args.check:
+        print("README.md's claims are current" if current else
+              "README.md's claims differ from results/reference-full.json: run python -m companion readme")
+        return 0 if current else 1
+    print("README.md's claims " + ("were already current" if current else "rewritten from results/reference-full.json"))
+    return 0
+
+
 STAGES: dict[str, tuple[Callable, str]] = {
     "experts": (cmd_experts, "train the two context-aware PPO experts"),
     "dataset": (cmd_dataset, "roll out the expert dataset tau_D (U dropped)"),
@@ -162,6 +173,7 @@ STAGES: dict[str, tuple[Callable, str]] = {
     "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
     "all": (cmd_all, "every cached stage the chapters load, in order (make book runs it first)"),
     "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
+    "readme": (cmd_readme, "write README.md's list of claims from results/reference-full.json"),
 }
 """Stage name -> (function, one-line description)."""
 
@@ -183,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "check":
             s.add_argument("--update", action="store_true", help="rewrite the reference file with this build's results")
             s.add_argument("--verbose", action="store_true", help="print every compared number")
+        if name == "readme":
+            s.add_argument("--check", action="store_true", help="only say whether the README is current (exit 1 if not)")
     return p
 
 

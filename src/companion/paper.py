@@ -19,11 +19,11 @@ PAPER_TRIALS = 10
 """Trials per curve of Figure 2b (its caption)."""
 
 PAPER_CLAIMS = {
-    "fewer episodes than ucb": "Alg. 1 finds the best basis policy much faster than UCB without bounds",
-    "fewer episodes than direct_imitation": "Alg. 1 needs fewer episodes than direct imitation",
-    "less variance than ucb": "Alg. 1 has the lowest training variance (vs UCB)",
-    "less variance than direct_imitation": "Alg. 1 has the lowest training variance (vs direct imitation)",
+    "fewer episodes than plain UCB": "Alg. 1 finds the best basis policy much faster than UCB without bounds",
+    "fewer episodes than direct imitation": "Alg. 1 needs fewer episodes than direct imitation",
+    "less variance than plain UCB": "Alg. 1 has the lowest training variance (vs UCB)",
+    "less variance than direct imitation": "Alg. 1 has the lowest training variance (vs direct imitation)",
     "beats direct imitation": "Alg. 1 ends above direct imitation",
-    "fewer episodes on the worse arm than ucb": "the caps cut the exploration of the worse basis policy",
+    "fewer episodes on the worse arm than plain UCB": "the caps cut the exploration of the worse basis policy",
 }
 """The claims the paper's text makes about Figure 2b (paraphrased), keyed by our claim names."""

@@ -9,12 +9,14 @@ fails with a table of every difference. A deliberate change of results rewrites 
 (``python -m companion check --profile full --update``) in the same commit, so the git
 history of that file is the history of the companion's results.
 
-Tolerances. On one machine the pipeline is bit-identical (seeded, one torch thread per
-process), so any difference there is a change of code. Across machines floating-point
-differences (another CPU's BLAS kernels) make PPO's trajectories drift apart, and the
-results then move by about their statistical noise; the tolerances are set at that
-noise: a few standard errors of the simulated means, the half-width of each
-statistic's 95% interval for the transfer results, and none for a verdict.
+Tolerances. With the same floating-point code paths the pipeline is bit-identical
+(seeded, one torch thread per process), so any difference is a change of code. The
+paths are pinned (:mod:`companion.numerics`) and recorded in the file; a machine that
+runs other kernels trains other experts, and its results move by far more than their
+statistical noise (measured: two machines with different CPUs, same code and
+seed, moved 28 of 60 numbers). The tolerances are that noise: a few standard errors of
+the simulated means, the half-width of each statistic's 95% interval for the transfer
+results, and none for a verdict or a code path.
 """
 
 from __future__ import annotations
@@ -25,7 +27,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import numerics
 from .artifacts import REPO
+from .claims import Claim, summary, to_json
 from .profiles import current
 from .results import TransferResult, run_experiment
 from .table2 import Table2, table2
@@ -56,9 +60,9 @@ def collect(t: Table2, result: TransferResult) -> dict:
             lo, hi = table.loc[m].get(f"{col} lo", np.nan), table.loc[m].get(f"{col} hi", np.nan)
             stats[f"{m}: {col}"] = {"value": float(table.loc[m, col]),
                                     "half_width": float((hi - lo) / 2) if np.isfinite(lo) else None}
-    claims = {c.name: {"estimate": c.estimate, "lo": c.lo, "hi": c.hi, "verdict": c.verdict}
-              for c in result.claim_list()}
-    return {"profile": result.profile, "trials": result.trials, "episodes": result.episodes, "table2": arms,
+    claims = {c.pop("name"): c for c in to_json(result.claim_list())}   # every Claim field
+    return {"profile": result.profile, "trials": result.trials, "episodes": result.episodes,
+            "numerics": numerics.fingerprint(), "table2": arms,
             "oracle_value": result.oracle_value, "basis_values": result.basis_values.tolist(),
             "transfer": stats, "claims": claims}
 
@@ -78,6 +82,8 @@ def compare(fresh: dict, ref: dict) -> pd.DataFrame:
 
     for key in ("profile", "trials", "episodes"):
         add(key, str(ref.get(key)), str(fresh.get(key)), None)
+    for key, r in ref.get("numerics", {}).items():   # the code paths (companion.numerics): the likely
+        add(f"numerics: {key}", str(r), str(fresh.get("numerics", {}).get(key)), None)   # cause of a move
     for arm, values in ref["table2"].items():
         for q, r in values.items():
             tol = TOLERANCES["bounds"] if q.startswith(("l_k", "h_k")) else TOLERANCES["table2"]
@@ -104,7 +110,51 @@ def check(profile: str | None = None, update: bool = False, reference: Path | No
     if update or not target.exists():
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_text(json.dumps(fresh, indent=1, sort_keys=True) + "\n")
+        if profile == "full" and reference is None:
+            sync_readme()   # the README quotes the full profile's claims
         diff = compare(fresh, fresh)
         return True, diff
     diff = compare(fresh, json.loads(target.read_text()))
     return bool(diff["ok"].all()), diff
+
+
+README = REPO / "README.md"
+BEGIN = "<!-- claims: begin. Written by `python -m companion readme` from results/reference-full.json; do not edit by hand -->"
+END = "<!-- claims: end -->"
+
+
+def _claim(name: str, d: dict) -> Claim:
+    """A :class:`Claim` back from its JSON form (None marks an infinite bound or a NaN)."""
+    fields = dict(d, name=name)
+    for key, missing in (("lo", -np.inf), ("hi", np.inf), ("p_value", np.nan), ("holm_p", np.nan)):
+        if fields.get(key) is None:
+            fields[key] = missing
+    return Claim(**fields)
+
+
+def readme_block(ref: dict) -> str:
+    """The README's list of claims, from a reference document (:func:`collect`)."""
+    missing = [n for n, d in ref["claims"].items() if "statistic" not in d]
+    if missing:
+        raise ValueError(f"reference claims {missing} lack their fields: rewrite the file with "
+                         "python -m companion check --profile full --update")
+    claims = [_claim(n, d) for n, d in ref["claims"].items()]
+    head = (f"At the `{ref['profile']}` profile, {ref['trials']} paired trials of {ref['episodes']} "
+            "episodes each, common random numbers across the methods. The 95% intervals are "
+            "unadjusted; each verdict is Holm-corrected over the claims of the figure:")
+    return "\n".join([BEGIN, head, "", summary(sorted(claims, key=lambda c: c.name)), END])
+
+
+def sync_readme(check: bool = False, readme: Path = README, reference: Path | None = None) -> bool:
+    """Rewrite the block between :data:`BEGIN` and :data:`END` in the README from
+    ``results/reference-full.json``; with ``check``, only report whether it is current.
+    :returns: whether the README was (already) current."""
+    text = readme.read_text()
+    if text.count(BEGIN) != 1 or text.count(END) != 1:
+        raise ValueError(f"{readme} must hold the claims block once, between {BEGIN!r} and {END!r}")
+    ref = json.loads((reference or path("full")).read_text())
+    start, stop = text.index(BEGIN), text.index(END) + len(END)
+    new = text[:start] + readme_block(ref) + text[stop:]
+    if new != text and not check:
+        readme.write_text(new)
+    return new == text

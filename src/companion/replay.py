@@ -91,6 +91,12 @@ def sensitivity(setup: Setup, pools: np.ndarray, trials: int, best_arm: int,
     return pd.DataFrame(rows)
 
 
+def pool_value(setup: Setup, pools: np.ndarray, arm: int) -> float:
+    """The mixed value of frozen ``arm`` that the replay draws from: its recorded returns
+    averaged in each context, weighted by P(U)."""
+    return float(pools[arm].mean(axis=1) @ np.asarray(setup.p_context))
+
+
 def deferred(setup: Setup, pools: np.ndarray, trials: int, best_arm: int, episodes: int,
              window: int = 50) -> dict:
     """What the cap buys over a long horizon: per method the share of episodes on a worse
@@ -98,7 +104,7 @@ def deferred(setup: Setup, pools: np.ndarray, trials: int, best_arm: int, episod
     (worse-arm share, regret against the best frozen arm) at the headline horizon and at
     ``episodes``; plus the episode until which the cap binds (``ucb.cap_binds_until``)."""
     runs = replay(setup, pools, trials, episodes)
-    best_value = float(pools[best_arm].mean(axis=1) @ np.asarray(setup.p_context))
+    best_value = pool_value(setup, pools, best_arm)
     out = {"window": window, "episodes": episodes, "headline": setup.episodes, "trials": trials,
            "cap_binds_until": cap_binds_until(float(np.max(setup.upper)), best_value, setup.scale, 10 * episodes)}
     for method, run in runs.items():
@@ -109,10 +115,10 @@ def deferred(setup: Setup, pools: np.ndarray, trials: int, best_arm: int, episod
     for horizon in (setup.episodes, episodes):
         share = {m: (runs[m]["arms"][:, :horizon] != best_arm).mean(axis=1) for m in runs}
         regret = {m: (best_value - runs[m]["returns"][:, :horizon]).sum(axis=1) for m in runs}
-        claims += [paired_claim(f"fewer episodes on the worse arm than ucb, {horizon} episodes",
+        claims += [paired_claim(f"fewer episodes on the worse arm than plain UCB, {horizon} episodes",
                                 "share(Alg. 1) - share(UCB)", share["causal_ucb"] - share["ucb"], "<0",
                                 unit="share of episodes"),
-                   paired_claim(f"less regret than ucb, {horizon} episodes", "regret(Alg. 1) - regret(UCB)",
+                   paired_claim(f"less regret than plain UCB, {horizon} episodes", "regret(Alg. 1) - regret(UCB)",
                                 regret["causal_ucb"] - regret["ucb"], "<0", unit="return x episodes")]
     out["claims"] = adjust(claims)
     return out

@@ -129,17 +129,17 @@ class TransferResult:
         selected by ``trials`` and Holm-corrected together (:mod:`companion.claims`)."""
         s = {m: {k: v[trials] for k, v in self.per_trial(m).items()} for m in METHODS}
         a, out = s["causal_ucb"], []
-        for other, name in (("ucb", "UCB"), ("direct_imitation", "DI")):
-            out.append(cl.paired_claim(f"fewer episodes than {other}", f"found(Alg. 1) - found({name})",
+        for other, name, label in (("ucb", "UCB", "plain UCB"), ("direct_imitation", "DI", "direct imitation")):
+            out.append(cl.paired_claim(f"fewer episodes than {label}", f"found(Alg. 1) - found({name})",
                                        a["found"] - s[other]["found"], "<0", unit="episodes"))
-            out.append(cl.paired_claim(f"less regret than {other}", f"regret(Alg. 1) - regret({name})",
+            out.append(cl.paired_claim(f"less regret than {label}", f"regret(Alg. 1) - regret({name})",
                                        a["regret"] - s[other]["regret"], "<0", unit="return x episodes"))
             curves = {m: smooth(self.runs[m]["returns"][trials], self.window) for m in ("causal_ucb", other)}
-            out.append(cl.spread_claim(f"less variance than {other}", f"variability(Alg. 1) - variability({name})",
+            out.append(cl.spread_claim(f"less variance than {label}", f"variability(Alg. 1) - variability({name})",
                                        curves["causal_ucb"], curves[other], "<0", unit="return"))
         out.append(cl.paired_claim("beats direct imitation", "final(Alg. 1) - final(DI)",
                                    a["final"] - s["direct_imitation"]["final"], ">0", unit="return"))
-        out.append(cl.paired_claim("fewer episodes on the worse arm than ucb", "share(Alg. 1) - share(UCB)",
+        out.append(cl.paired_claim("fewer episodes on the worse arm than plain UCB", "share(Alg. 1) - share(UCB)",
                                    a["worse"] - s["ucb"]["worse"], "<0", unit="share of episodes"))
         out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - max_k start(mu_k)",
                                    a["final"] - self.basis_values.max(), ">0", unit="return"))

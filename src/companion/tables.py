@@ -220,3 +220,18 @@ def search_frame(ranking: pd.DataFrame) -> pd.DataFrame:
     out["share of the gap closed"] = [figures(g, 2) for g in ranking["gap closed"]]
     out["seconds per run"] = [f"{x:.0f}" for x in ranking["seconds per run"]]
     return out
+
+
+SCHEME_LABELS = {"lr": "Adam step size", "update_every": "episodes between updates",
+                 "replay": "episodes replayed per update", "epochs": "epochs per update",
+                 "minibatch": "samples per gradient step", "gae_lambda": "GAE λ",
+                 "critic_warmup": "critic-only episodes first", "anchor": "weight of KL to the clone",
+                 "target_kl": "target KL"}
+"""Fine-tuning scheme field -> column label (the fields the search varies; see finetune.Finetune)."""
+
+
+def schemes_frame(schemes) -> pd.DataFrame:
+    """The fine-tuning schemes side by side: one column per scheme, one row per setting."""
+    cols = {name: {label: _value(getattr(s, field)) if getattr(s, field) is not None else "none"
+                   for field, label in SCHEME_LABELS.items()} for name, s in schemes.items()}
+    return pd.DataFrame(cols).rename_axis("setting")

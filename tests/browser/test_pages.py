@@ -4,7 +4,8 @@ Run after a book build (``make test`` does it): ``pytest tests/browser`` with
 ``BOOK_HTML`` pointing at the HTML folder (default ``.test_build/_build/html``).
 For every page it asserts: no JavaScript error in the console, every image loaded
 (``naturalWidth > 0``), and every internal link (file and ``#anchor``) resolves;
-a page that embeds widget state must show a slider; the page shows its provenance
+no page shows an ipywidgets slider (without a kernel it would redraw nothing;
+chapter 02 keeps its widget cell's code and hides its output); the page shows its provenance
 (commit, digest of ``environment.lock``, profile, date, machine) and it matches this
 checkout; at 1280 px no table and no code cell is wider than its column. Without a
 browser, the paper's structure is checked in the HTML: Problem 1, Example 1 and
@@ -77,14 +78,12 @@ def test_page(driver, page: Path):
     while driver.execute_script("return document.readyState") != "complete" and time.time() < deadline:
         time.sleep(0.1)
     html = page.read_text(encoding="utf-8")
-    # a page whose embedded widget state has a slider model must show it (progress bars
-    # of long computations embed widget state too, but no slider)
-    has_widgets = "application/vnd.jupyter.widget-state+json" in html and "SliderModel" in html
-    if has_widgets:  # the widget manager renders asynchronously after require.js loads
-        deadline = time.time() + 15
-        while time.time() < deadline and not driver.execute_script(
-                "return document.querySelectorAll('.widget-slider, .jupyter-widgets input[type=range]').length"):
-            time.sleep(0.2)
+    # an ipywidgets view embedded in a static page would offer a control that redraws
+    # nothing; the widget manager renders asynchronously after require.js loads, so give it
+    # time to show one before asserting that none appears
+    has_widgets = "application/vnd.jupyter.widget-view+json" in html
+    if has_widgets:
+        time.sleep(3)
     time.sleep(0.3)
     SHOTS.mkdir(parents=True, exist_ok=True)
     driver.save_screenshot(str(SHOTS / (str(page.relative_to(HTML)).replace("/", "__") + ".png")))
@@ -96,10 +95,9 @@ def test_page(driver, page: Path):
         "return Array.from(document.images).filter(i => !i.complete || i.naturalWidth === 0).map(i => i.src)")
     assert not broken, f"images that did not load on {page.name}: {broken}"
 
-    if has_widgets:
-        n = driver.execute_script(
-            "return document.querySelectorAll('.widget-slider, .jupyter-widgets input[type=range]').length")
-        assert n > 0, f"{page.name} embeds widget state but shows no slider"
+    n = driver.execute_script(
+        "return document.querySelectorAll('.widget-slider, .jupyter-widgets input[type=range]').length")
+    assert n == 0, f"{page.name} shows {n} ipywidgets slider(s), which cannot redraw without a kernel"
 
     check_provenance(driver, page)
     check_no_overflow(driver, page)

@@ -116,7 +116,7 @@ def plot_sensitivity(sens):
             ax.errorbar(d["scale"], d["share"], yerr=[d["share"] - d["lo"], d["hi"] - d["share"]],
                         marker="o", capsize=3, color=COLORS[m], label=LABELS[m])
         ax.set_xscale("log")
-        ax.set_xlabel("exploration scale")
+        ax.set_xlabel("exploration scale c")
         ax.set_title(f"ties: {tie}", fontsize=10)
         ax.legend(fontsize=10)
     np.atleast_1d(axes)[0].set_ylabel("share of episodes on the worse arm")

@@ -1,0 +1,39 @@
+"""The pinned floating-point code paths: set before NumPy and PyTorch load, a user's own
+setting wins, and the fingerprint reports the paths the process really runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+from companion import numerics
+
+PROBE = ("import json, companion, torch; from companion import numerics; "
+         "print(json.dumps({'env': {k: __import__('os').environ.get(k) for k in numerics.PINS}, "
+         "'fp': numerics.fingerprint()}))")
+
+
+def _run(extra: dict[str, str]) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in numerics.PINS} | extra
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_importing_the_package_pins_every_path():
+    d = _run({})
+    assert d["env"] == numerics.PINS
+    assert d["fp"]["torch_cpu"] == "AVX2" and d["fp"]["mkl_cbwr"] == "AVX2"
+    assert d["fp"]["openblas"] == "Haswell"
+
+
+def test_a_users_setting_wins_and_shows_in_the_fingerprint():
+    d = _run({"MKL_CBWR": "COMPATIBLE", "ATEN_CPU_CAPABILITY": "default"})
+    assert d["env"]["MKL_CBWR"] == "COMPATIBLE" and d["env"]["OPENBLAS_CORETYPE"] == "Haswell"
+    assert d["fp"]["mkl_cbwr"] == "COMPATIBLE" and d["fp"]["torch_cpu"] == "DEFAULT"
+
+
+def test_the_fingerprint_names_the_libraries():
+    fp = numerics.fingerprint()
+    assert {"torch", "torch_cpu", "mkl_cbwr", "openblas", "numpy", "machine"} <= set(fp)
