@@ -207,7 +207,7 @@ def test_plot_sensitivity_has_a_legend_on_each_panel():
     fig = ptransfer.plot_sensitivity(sens)
     assert len(fig.axes) == 2
     for ax in fig.axes:
-        assert ax.get_legend() is not None and ax.get_xlabel() == "exploration scale" and artists(ax) > 0
+        assert ax.get_legend() is not None and ax.get_xlabel() == "exploration scale c" and artists(ax) > 0
 
 
 def test_plot_oracle():

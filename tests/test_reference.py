@@ -97,11 +97,11 @@ def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
     ref["claims"][name]["verdict"] = "refuted" if ref["claims"][name]["verdict"] != "refuted" else "holds"
     (tmp_path / "ref.json").write_text(json.dumps(ref))
     readme = tmp_path / "README.md"
-    readme.write_text(f"intro\n{reference.BEGIN}\nold\n{reference.END}\nrest\n")
+    readme.write_text(f"intro\n{reference.BEGIN}\nSTALE-BLOCK\n{reference.END}\nrest\n")
     assert not reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
     assert reference.sync_readme(readme=readme, reference=tmp_path / "ref.json") is False
     text = readme.read_text()
-    assert text.startswith("intro\n") and text.endswith("rest\n") and "old" not in text
+    assert text.startswith("intro\n") and text.endswith("rest\n") and "STALE-BLOCK" not in text
     assert f"*{name}*: **{ref['claims'][name]['verdict']}**" in text
     assert reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
     readme.write_text("no block here\n")

@@ -141,7 +141,7 @@ class TransferResult:
                                    a["final"] - s["direct_imitation"]["final"], ">0", unit="return"))
         out.append(cl.paired_claim("fewer episodes on the worse arm than plain UCB", "share(Alg. 1) - share(UCB)",
                                    a["worse"] - s["ucb"]["worse"], "<0", unit="share of episodes"))
-        out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - max_k start(mu_k)",
+        out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - best start value",
                                    a["final"] - self.basis_values.max(), ">0", unit="return"))
         if self.gap > 0:
             out.append(cl.one_sample_claim("closes half the gap to the reference line", "closure fraction (against 0.5)",

@@ -13,12 +13,15 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
+from . import artifacts
+from .artifacts import prebuild
 from .claims import mean_ci
 from .display import show_progress
 from .finetune import Finetune
 from .headroom import reference_line, references
 from .profiles import current, select
-from .transfer import BUDGETS, SCHEME, racing_setup, reference, run_trials
+from .profiles import jobs as profiles_jobs
+from .transfer import BUDGETS, SCHEME, STAGE, racing_setup, reference, run_trials
 
 SCHEMES = {
     "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
@@ -38,6 +41,11 @@ SEEDS = {"ci": 1, "full": 3}
 """trials per scheme in the search, by profile"""
 
 
+def _cached(setup, trial: int) -> bool:
+    params = {**setup.params(), "trial": trial}
+    return artifacts.is_valid(artifacts.artifact_path(STAGE, params), params)
+
+
 def finetune_search(profile: str | None = None, seeds: int | None = None, jobs: int | None = None,
                     schemes: dict[str, Finetune] | None = None, progress: bool | None = None):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
@@ -54,11 +62,15 @@ def finetune_search(profile: str | None = None, seeds: int | None = None, jobs: 
     _, line = reference_line(references(profile, progress=progress))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])
+    setups = {name: replace(base, scheme=scheme, methods=("direct_imitation",), direct_imitation=base.policies[best])
+              for name, scheme in (schemes or SCHEMES).items()}
+    trials = range(100, 100 + seeds)
+    # every (scheme, trial) in one pool, so that no process waits for a scheme's last trial
+    prebuild([(run_trials, (s, [t], 1, None, False)) for s in setups.values() for t in trials
+              if not _cached(s, t)], profiles_jobs(jobs))
     rows, curves = [], {}
-    for name, scheme in (schemes or SCHEMES).items():
-        setup = replace(base, scheme=scheme, methods=("direct_imitation",),
-                        direct_imitation=base.policies[best])
-        runs = run_trials(setup, range(100, 100 + seeds), jobs=jobs, progress=progress)
+    for name, setup in setups.items():
+        runs = run_trials(setup, trials, jobs=jobs, progress=progress)
         curves[name] = np.stack([r["direct_imitation"]["evals"] for r in runs])
         m, lo, hi = mean_ci(curves[name][:, -1])
         rows.append({"scheme": name, "start": start, "final": m, "lo": lo, "hi": hi,

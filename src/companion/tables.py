@@ -109,19 +109,44 @@ def runs_frame(bundle):
     return pd.DataFrame(rows).set_index(["expert", "seed"])
 
 
+SUB = str.maketrans("0123456789k", "₀₁₂₃₄₅₆₇₈₉ₖ")
+"""digits (and k) as subscripts, for arm names in tables: "μ" + "0".translate(SUB) is μ₀"""
+
+
+def arm(k) -> str:
+    """The book's name of basis policy ``k`` in a table: μ₀, μ₁, ..."""
+    return "μ" + str(k).translate(SUB)
+
+
+TABLE2_ROWS = {"p": "P(μₖ), share of the records", "empirical_mean": "E[V | μₖ], mean in the data",
+               "true_value": "E[V | do(μₖ)], clone run", "true_value_se": "standard error of the clone run",
+               "expert_value": "E[V | do(μₖ)], expert run", "lower": "lₖ, lower bound",
+               "upper": "hₖ, eq. (4)", "upper3": "hₖ, eq. (3)"}
+"""Table2 field -> row label; the paper prints the mean, one true value, lₖ and hₖ (eq. (4))."""
+_PAPER_FIELDS = {"empirical_mean": "empirical_mean", "expert_value": "true_value", "lower": "lower",
+                 "upper": "upper"}
+
+
 def table2_frame(t, paper: bool = True):
-    """Our Table 2 as a pandas DataFrame, with the paper's printed rows beside (quoted)."""
-    rows = {}
+    """The Table 2 analogue for reading: one row per quantity, one column per basis policy
+    (ours, and the paper's printed value beside it, blank where it prints none); the
+    paper's one "true value" row is set beside the experts' values, as its text defines it."""
+    cols = {}
     for k in range(len(t.p)):
-        rows[f"mu_{k} (ours)"] = {"P(mu_k)": t.p[k], "E[V|mu_k]": t.empirical_mean[k],
-                                  "E[V|do(mu_k)]": t.true_value[k], "SE": t.true_value_se[k],
-                                  "E[V|do(expert)]": t.expert_value[k], "l_k": t.lower[k],
-                                  "h_k eq. (4)": t.upper[k], "h_k eq. (3)": t.upper3[k]}
+        cols[f"{arm(k)}, ours"] = {label: figures(float(getattr(t, f)[k])) for f, label in TABLE2_ROWS.items()}
         if paper and k < 2:
-            q = PAPER_TABLE2
-            rows[f"mu_{k} (paper, quoted)"] = {"E[V|mu_k]": q["empirical_mean"][k], "E[V|do(mu_k)]": q["true_value"][k],
-                                               "l_k": q["lower"][k], "h_k eq. (4)": q["upper"][k]}
-    return pd.DataFrame(rows).T.round(3).fillna("")
+            cols[f"{arm(k)}, paper"] = {TABLE2_ROWS[f]: figures(PAPER_TABLE2[q][k]) for f, q in _PAPER_FIELDS.items()}
+    return pd.DataFrame(cols).reindex(list(TABLE2_ROWS.values())).fillna("").rename_axis("Table 2")
+
+
+def policy_label(name: str) -> str:
+    """A policy's code name as the book's tables name it: mu_0 -> μ₀ (clone), pi_DI ->
+    direct imitation (π_DI), expert_1 -> expert, curved track."""
+    if name.startswith("mu_"):
+        return f"{arm(name[3:])} (clone)"
+    if name.startswith("expert_"):
+        return f"expert, {TRACK_NAMES[int(name[7:])]} track"
+    return {"pi_DI": "direct imitation (π_DI)"}.get(name, name)
 
 
 def clone_report_frame(b):
@@ -129,10 +154,12 @@ def clone_report_frame(b):
     rows = {}
     for name, per_track in b.track_returns.items():
         test, train = b.accuracy.get(name, [float("nan")] * 2)
-        rows[name] = {"held-out accuracy": test, "train accuracy": train,
-                      **{f"V, {TRACK_NAMES[u]}": v for u, (v, _) in enumerate(per_track)},
-                      **{f"finish, {TRACK_NAMES[u]}": f for u, (_, f) in enumerate(per_track)}}
-    return pd.DataFrame(rows).T.round(3).fillna("")
+        rows[policy_label(name)] = {
+            "held-out accuracy": figures(test, 2) if np.isfinite(test) else "",
+            "train accuracy": figures(train, 2) if np.isfinite(train) else "",
+            **{f"V, {TRACK_NAMES[u]}": figures(v) for u, (v, _) in enumerate(per_track)},
+            **{f"finished, {TRACK_NAMES[u]}": f"{f:.0%}" for u, (_, f) in enumerate(per_track)}}
+    return pd.DataFrame(rows).T.rename_axis("policy")
 
 
 METHOD_LABELS = {"causal_ucb": "Algorithm 1", "ucb": "UCB without bounds", "direct_imitation": "direct imitation"}
@@ -235,3 +262,51 @@ def schemes_frame(schemes) -> pd.DataFrame:
     cols = {name: {label: _value(getattr(s, field)) if getattr(s, field) is not None else "none"
                    for field, label in SCHEME_LABELS.items()} for name, s in schemes.items()}
     return pd.DataFrame(cols).rename_axis("setting")
+
+
+def intersected_frame(inter: pd.DataFrame) -> pd.DataFrame:
+    """The intersected-bounds study for reading (``intersect.grid_intersected`` rows): per
+    driver share, the regret ratio with its interval, the worse arm's mean cap against the
+    better arm's value, and the shares of runs pruned or with disagreeing datasets."""
+    out = pd.DataFrame({
+        "regret ratio, Alg. 1 / UCB [95%]": [interval(r.estimate, r.lo, r.hi, 2) for r in inter.itertuples()],
+        "worse arm's cap h": [figures(v) for v in inter.h_sub],
+        "better arm's value": [figures(v) for v in inter.value_best],
+        "runs pruned on line 1": [f"{v:.0%}" for v in inter.pruned],
+        "runs whose datasets disagree": [f"{v:.0%}" for v in inter.disagree]},
+        index=pd.Index([f"{q:.2f}" for q in inter.share], name="share each driver plays its arm"))
+    return out
+
+
+def halfway_frame(half: dict[str, dict]) -> pd.DataFrame:
+    """``headroom.halfway`` per learning curve: the level, the PPO steps and episodes to
+    reach it (censored where the curve never does: "not within N steps"), and the budget."""
+    rows = {}
+    for name, h in half.items():
+        censored = f"not within {h['budget']:,.0f}"
+        rows[name] = {"halfway level": figures(h["level"]),
+                      "PPO steps to reach it": f"{h['steps']:,.0f}" if h["reached"] else censored,
+                      "episodes to reach it": f"{h['episodes']:,.0f}" if h["reached"] else "-",
+                      "PPO steps in the curve": f"{h['budget']:,.0f}"}
+    return pd.DataFrame.from_dict(rows, orient="index").rename_axis("learning curve")
+
+
+def arms_frame(setup, ref: dict, oracle_value: float) -> pd.DataFrame:
+    """The transfer experiment's ingredients: each arm's bounds from Table 2 and the mixed
+    value at the start of every policy the methods start from, with the oracle's."""
+    rows = {f"{arm(k)} (basis policy)": {"lower bound lₖ": figures(lo), "cap hₖ": figures(hi),
+                                         "mixed value at the start": figures(v)}
+            for k, (lo, hi, v) in enumerate(zip(setup.lower, setup.upper, ref["basis_values"]))}
+    rows["direct imitation (π_DI)"] = {"mixed value at the start": figures(ref["di_value"])}
+    rows["oracle (π*)"] = {"mixed value at the start": figures(oracle_value)}
+    return pd.DataFrame.from_dict(rows, orient="index").fillna("").rename_axis("policy")
+
+
+def oracle_frame(candidates: pd.DataFrame) -> pd.DataFrame:
+    """The oracle candidates (``oracle.oracle_candidates``): the value on the selection seeds
+    that chose between them, the value on the evaluation seeds, the training time."""
+    return pd.DataFrame({"value on the selection seeds": [figures(v) for v in candidates["selection_value"]],
+                         "value on the evaluation seeds": [figures(v) for v in candidates["value"]],
+                         "training (s)": [f"{s:.0f}" for s in candidates["seconds"]],
+                         "chosen": ["yes" if c else "" for c in candidates["chosen"]]},
+                        index=pd.Index([f"PPO {n}" for n in candidates.index], name="oracle candidate"))
