@@ -12,9 +12,9 @@ PIP_ARGS ?=
 STAMP    := $(VENV)/.installed
 
 # The floating-point code paths, pinned for every process (kernels too) before NumPy or
-# PyTorch loads; companion/numerics.py says why. A value already in the environment wins.
+# PyTorch loads; companion/numerics.py says why (and why MKL is left alone). A value
+# already in the environment wins.
 export ATEN_CPU_CAPABILITY ?= avx2
-export MKL_CBWR ?= AVX2
 export ONEDNN_MAX_CPU_ISA ?= AVX2
 export OPENBLAS_CORETYPE ?= Haswell
 

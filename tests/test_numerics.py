@@ -10,21 +10,22 @@ import sys
 
 from companion import numerics
 
+KEYS = (*numerics.PINS, "MKL_CBWR")
 PROBE = ("import json, companion, torch; from companion import numerics; "
-         "print(json.dumps({'env': {k: __import__('os').environ.get(k) for k in numerics.PINS}, "
+         "print(json.dumps({'env': {k: __import__('os').environ.get(k) for k in (*numerics.PINS, 'MKL_CBWR')}, "
          "'fp': numerics.fingerprint()}))")
 
 
 def _run(extra: dict[str, str]) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in numerics.PINS} | extra
+    env = {k: v for k, v in os.environ.items() if k not in KEYS} | extra
     out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def test_importing_the_package_pins_every_path():
     d = _run({})
-    assert d["env"] == numerics.PINS
-    assert d["fp"]["torch_cpu"] == "AVX2" and d["fp"]["mkl_cbwr"] == "AVX2"
+    assert d["env"] == {**numerics.PINS, "MKL_CBWR": None}
+    assert d["fp"]["torch_cpu"] == "AVX2" and d["fp"]["mkl_cbwr"] == "unset"   # MKL is left alone
     assert d["fp"]["openblas"] == "Haswell"
 
 

@@ -113,7 +113,7 @@ def test_plot_cap_trace_draws_the_capped_index_under_the_cap():
     plotting.plot_cap_trace(ax, trace, upper, arm=0, label="arm 0")
     capped, index, cap = ax.lines[0], ax.lines[1], ax.lines[2]
     assert capped.get_linewidth() > 2 * cap.get_linewidth()          # visible around the cap line
-    assert capped.get_zorder() < index.get_zorder() < cap.get_zorder()
+    assert capped.get_zorder() < cap.get_zorder() < index.get_zorder()   # the band under both lines
     assert ax.get_legend() is not None and ax.get_xscale() == "log"
 
 
@@ -275,4 +275,5 @@ def test_range_frame_returns_the_table_for_reading():
 
     frame = pd.DataFrame({"V_l": [-7.947436, 0.0], "bounds hold": [True, False]}, index=["data", "rewards"])
     out = tables.range_frame(frame)
-    assert out is not None and list(out["bounds hold"]) == ["yes", "no"] and out.loc["data", "V_l"] == "-7.95"
+    assert out is not None and list(out["bounds hold"]) == ["yes", "no"] and out.loc["data", "Vₗ"] == "-7.95"
+    assert tables.symbol_label("h_1 eq. (3)") == "h₁, eq. (3)" and tables.symbol_label("l_k") == "lₖ"

@@ -1,8 +1,9 @@
-"""The floating-point code paths: pinned, so that x86-64 machines with different CPUs run
-the same kernels, and reported, so that a result says which paths made it. That pinned
-paths give bit-identical numbers across CPUs is what the libraries document (MKL's
-conditional numerical reproducibility); it was checked here only on one kind of CPU,
-where the pins select the kernels it runs anyway.
+"""The floating-point code paths: pinned where that changes nothing on this project's
+machine, so that x86-64 machines with different CPUs run more of the same kernels, and
+reported, so that a result says which paths made it. That the pins select the kernels
+this machine runs anyway was checked (a behaviour clone and a short PPO run are
+bit-identical with and without them); that they make other CPUs agree was not (one kind
+of CPU was available), and MKL is left unpinned (see :data:`PINS`).
 
 PyTorch, Intel MKL (inside PyTorch) and OpenBLAS (inside NumPy) each pick their kernels
 by the CPU they find at run time: AVX-512 kernels on a machine that has them, AVX2 on one
@@ -10,10 +11,10 @@ that does not. The kernels add in different orders, so PPO, which amplifies the 
 of a rounding difference over thousands of updates, trains different experts on two such
 machines from the same seed (measured on two of this project's machines, same code and
 seed: the curved-track expert's value 0.225 on one, 0.154 on the other, which has no
-AVX-512). :data:`PINS` asks every library for
-its AVX2 path; :func:`pin` sets them in the environment of this process and of every
-process it starts, unless the user set them already. The variables are read when each
-library loads, so ``make`` exports them too (a notebook imports NumPy before this package).
+AVX-512). :data:`PINS` asks PyTorch, oneDNN and OpenBLAS for their AVX2 paths; :func:`pin`
+sets them in the environment of this process and of every process it starts, unless the
+user set them already. The variables are read when each library loads, so ``make``
+exports them too (a notebook imports NumPy before this package).
 """
 
 from __future__ import annotations
@@ -22,10 +23,14 @@ import os
 import platform
 
 PINS = {"ATEN_CPU_CAPABILITY": "avx2",   # PyTorch's own kernels
-        "MKL_CBWR": "AVX2",              # MKL's conditional numerical reproducibility branch
         "ONEDNN_MAX_CPU_ISA": "AVX2",    # oneDNN, PyTorch's other CPU backend
         "OPENBLAS_CORETYPE": "Haswell"}  # NumPy's OpenBLAS: the AVX2 kernels
-"""environment variable -> the AVX2 code path it selects"""
+"""environment variable -> the AVX2 code path it selects. MKL is not pinned: on this
+project's AMD machine any ``MKL_CBWR`` value, ``AUTO`` included, switches MKL into its
+reproducibility mode and changes the trained policies (measured: the behaviour clones and
+a short PPO run both came out different), so pinning it would re-draw every result the
+references hold. A machine whose MKL picks other kernels (an Intel CPU with AVX-512) can
+therefore still train other experts."""
 
 
 def pin() -> None:
@@ -44,6 +49,6 @@ def fingerprint() -> dict[str, str]:
 
     blas = [i for i in threadpool_info() if i.get("internal_api") == "openblas"]
     return {"torch": torch.__version__, "torch_cpu": torch.backends.cpu.get_cpu_capability(),
-            "mkl_cbwr": os.environ.get("MKL_CBWR", "AUTO"),
+            "mkl_cbwr": os.environ.get("MKL_CBWR", "unset"),
             "openblas": ",".join(sorted({str(i.get("architecture")) for i in blas})) or "none",
             "numpy": np.__version__, "machine": platform.machine()}

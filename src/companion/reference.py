@@ -11,8 +11,8 @@ history of that file is the history of the companion's results.
 
 Tolerances. With the same floating-point code paths the pipeline is bit-identical
 (seeded, one torch thread per process), so any difference is a change of code. The
-paths are pinned (:mod:`companion.numerics`) and recorded in the file; a machine that
-runs other kernels trains other experts, and its results move by far more than their
+paths are pinned where that is possible (:mod:`companion.numerics`) and recorded in the
+file; a machine that runs other kernels trains other experts, and its results move by far more than their
 statistical noise (measured: two machines with different CPUs, same code and
 seed, moved 28 of 60 numbers). The tolerances are that noise: a few standard errors of
 the simulated means, the half-width of each statistic's 95% interval for the transfer

@@ -9,6 +9,7 @@ Liu et al. (2021).
 from __future__ import annotations
 
 import inspect
+import re
 import sys
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from .bandit import example1
 from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from .results import run_experiment
 from .table2 import table2 as build_table2
+from .tables import arm
 
 def example1_rows() -> list[dict]:
     """Example 1: the exact values of our model of Table 1 beside the printed ones."""
@@ -30,20 +32,25 @@ def example1_rows() -> list[dict]:
     do, obs, di = m.interventional_means(), m.observational_means(), m.direct_imitation()
     ours = {"E[r|do(a=0)]": do[0], "E[r|do(a=1)]": do[1], "E[r|a=0]": obs[0], "E[r|a=1]": obs[1],
             "pi_DI(a=1)": di[1]}
-    return [{"result": "Example 1 (exact)", "quantity": q, "paper": PAPER_EXAMPLE1[q], "ours": float(v),
+    return [{"result": "Example 1 (exact)", "quantity": q.replace("pi_DI", "π_DI").replace("|", " | "),
+             "paper": PAPER_EXAMPLE1[q], "ours": float(v),
              "difference": float(v) - PAPER_EXAMPLE1[q], "uncertainty": ""} for q, v in ours.items()]
 
 
 def table2_rows(t) -> list[dict]:
     """Table 2: our racing analogue (a :class:`companion.basis.Table2`) beside the printed one."""
     rows = []
-    for key, sym in (("empirical_mean", "E[V|mu_{k}]"), ("true_value", "E[V|do(mu_{k})]"),
-                     ("lower", "l_{k}"), ("upper", "h_{k}")):
+    # the paper's E[V|do(mu_k)] runs the expert without its context (its Sec. 4), so it is set
+    # beside our experts' values; the clones' values, which the bandit deploys, have no printed twin
+    for key, paper_key, sym in (("empirical_mean", "empirical_mean", "E[V | {m}]"),
+                                ("expert_value", "true_value", "E[V | do({m})], expert run"),
+                                ("true_value", None, "E[V | do({m})], clone run"),
+                                ("lower", "lower", "l of {m}"), ("upper", "upper", "h of {m}, eq. (4)")):
         for k in range(min(2, len(t.p))):
             ours = float(getattr(t, key)[k])
-            paper = PAPER_TABLE2[key][k]
+            paper = PAPER_TABLE2[paper_key][k] if paper_key else np.nan
             se = f"SE {t.true_value_se[k]:.3f}" if key == "true_value" else ""
-            rows.append({"result": f"Table 2 ({t.profile})", "quantity": sym.format(k=k), "paper": paper,
+            rows.append({"result": f"Table 2 ({t.profile})", "quantity": sym.format(m=arm(k)), "paper": paper,
                          "ours": ours, "difference": ours - paper, "uncertainty": se})
     return rows
 
@@ -56,7 +63,8 @@ def claim_rows(result) -> list[dict]:
         c = claims[key]
         rows.append({"result": f"Figure 2b ({result.profile}, {result.trials} trials)", "quantity": text,
                      "paper": "holds (by its text)", "ours": c.verdict, "difference": np.nan,
-                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], Holm p {c.holm_p:.2g}"})
+                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], Holm p "
+                                    + ("< 0.0001" if c.holm_p < 1e-4 else f"= {c.holm_p:.2g}")})
     return rows
 
 
@@ -117,10 +125,21 @@ def where_things_are() -> pd.DataFrame:
     rows = []
     for name, (layer, paper, chapter) in LAYOUT.items():
         module = sys.modules[f"companion.{name}"]
-        doc = (inspect.getdoc(module) or "").split("\n")[0]
         path = Path(module.__file__)
         files = sorted(path.parent.glob("*.py")) if path.name == "__init__.py" else [path]
         lines = sum(len(f.read_text().splitlines()) for f in files)
-        rows.append({"module": f"companion.{name}", "layer": layer, "its one job": doc, "paper": paper,
-                     "chapter": chapter, "lines": lines})
+        rows.append({"module": name, "layer": layer, "its one job": first_sentence(inspect.getdoc(module) or ""),
+                     "paper": paper, "chapter": chapter, "lines": lines})
     return pd.DataFrame(rows).set_index("module")
+
+
+def first_sentence(doc: str) -> str:
+    """A docstring's first sentence as plain text: reST roles and literals unwrapped
+    (``:mod:`x``` and ````x```` become x), line breaks joined."""
+    text = " ".join(doc.split("\n\n")[0].split())
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", text)
+    text = re.sub(r"``([^`]+)``", r"\1", text)
+    for match in re.finditer(r"[.](\s|$)", text):   # the first full stop that is not an abbreviation's
+        if not re.search(r"\b(Sec|al|eq|eqs|Fig|e\.g|i\.e|cf|vs)\.$", text[:match.start() + 1]):
+            return text[:match.start() + 1]
+    return text

@@ -6,6 +6,7 @@ rebuilds nothing.
 
 from __future__ import annotations
 
+import re
 from dataclasses import asdict
 
 import numpy as np
@@ -21,6 +22,8 @@ def _value(v):
     floats to four significant figures, integers with thousands separated."""
     if isinstance(v, tuple):
         return ", ".join(_value(x) for x in v)
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
         return f"{v:.4g}"
     return f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v)
@@ -77,7 +80,8 @@ def budgets_frame(budgets: dict[str, dict]):
     """Every budget of every stage, one column per profile: ``budgets`` maps a stage's
     name to its ``BUDGETS`` (profile -> dataclass instance). A DataFrame indexed by
     (stage, budget)."""
-    rows = [{"stage": stage, "budget": field, **{p: _value(asdict(inst)[field]) for p, inst in per_profile.items()}}
+    rows = [{"stage": stage, "budget": field.replace("_", " "),
+             **{p: _value(asdict(inst)[field]) for p, inst in per_profile.items()}}
             for stage, per_profile in budgets.items() for field in asdict(next(iter(per_profile.values())))]
     return pd.DataFrame(rows).set_index(["stage", "budget"])
 
@@ -205,7 +209,18 @@ def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
             out[col] = np.where(out[col].astype(bool), "yes", "no")
         else:
             out[col] = [figures(float(v)) for v in out[col]]
-    return out
+    return out.rename(columns=symbol_label, index=lambda n: n.replace("paper-implied V_l", "Vₗ implied by the paper's Table 2"))
+
+
+def symbol_label(name: str) -> str:
+    """A code name of the paper's symbols as the book prints them: V_l -> Vₗ, l_0 -> l₀,
+    "h_1 eq. (3)" -> "h₁, eq. (3)"; other names unchanged."""
+    name = {"V_l": "Vₗ", "V_u": "Vᵤ"}.get(name, name)
+    m = re.match(r"^([lh])_(\d+|k)(.*)$", name)
+    if m:
+        rest = m.group(3).strip()
+        name = m.group(1) + m.group(2).translate(SUB) + (f", {rest}" if rest else "")
+    return name
 
 
 def racing_map_frame(cells):
@@ -216,14 +231,15 @@ def racing_map_frame(cells):
     for c in cells:
         r = rows.setdefault(c["p_context"], {})
         g, b = c["greedy_arm"], c["best_arm"]
-        r.update({"K": c["k"], "h = E[V]": figures(c["h"]), "l_k": ", ".join(figures(x) for x in c["lower"]),
-                  "looks best: E[V|mu]": figures(c["empirical_mean"][g]),
-                  "its E[V|do(mu)]": figures(c["true_value"][g]),
-                  "best E[V|do(mu)]": figures(c["true_value"][b]), "trap": "yes" if c["trap"] else "no"})
+        r.update({"K": c["k"], "cap h = E[V]": figures(c["h"]),
+                  "lower bounds lₖ": " / ".join(figures(x) for x in c["lower"]),
+                  "data's best arm: E[V | μ]": figures(c["empirical_mean"][g]),
+                  "its E[V | do(μ)]": figures(c["true_value"][g]),
+                  "best E[V | do(μ)]": figures(c["true_value"][b]), "trap": "yes" if c["trap"] else "no"})
         r[{"worse_share": "worse-arm share, Alg. 1 - UCB", "regret": "regret, Alg. 1 - UCB"}[c["measure"]]] = \
             interval(c["estimate"], c["lo"], c["hi"])
     frame = pd.DataFrame(rows).T
-    frame.index.name = "P(U=0)"
+    frame.index.name = "P(U = 0)"
     return frame
 
 
@@ -310,3 +326,51 @@ def oracle_frame(candidates: pd.DataFrame) -> pd.DataFrame:
                          "training (s)": [f"{s:.0f}" for s in candidates["seconds"]],
                          "chosen": ["yes" if c else "" for c in candidates["chosen"]]},
                         index=pd.Index([f"PPO {n}" for n in candidates.index], name="oracle candidate"))
+
+
+FINGERPRINT_LABELS = {"torch": "PyTorch", "torch_cpu": "PyTorch's CPU kernels", "mkl_cbwr": "MKL branch (MKL_CBWR)",
+                      "openblas": "OpenBLAS core (NumPy)", "numpy": "NumPy", "machine": "machine"}
+"""``numerics.fingerprint`` key -> row label"""
+
+
+def fingerprint_frame(fp: dict[str, str]) -> pd.DataFrame:
+    """The floating-point code paths of this build (``numerics.fingerprint``), one per row."""
+    return pd.DataFrame({"this build": {FINGERPRINT_LABELS.get(k, k): v for k, v in fp.items()}})
+
+
+PPO_LABELS = {"n_steps": "steps per environment per rollout", "batch_size": "minibatch size",
+              "n_epochs": "epochs per update", "learning_rate": "Adam step size", "gae_lambda": "GAE λ",
+              "clip_range": "clip range ε", "ent_coef": "entropy weight"}
+"""stable-baselines3 PPO argument -> row label"""
+
+
+def ppo_settings_frame(ppo_kwargs: dict, policy_kwargs: dict, gamma: float, n_envs: int, budget) -> pd.DataFrame:
+    """The experts' PPO settings for reading: SB3's arguments by what they mean (the name in
+    brackets), the network as layer widths, and the per-track budgets as "straight / curved"."""
+    rows = {f"{PPO_LABELS.get(k, k)} ({k})": _value(v) for k, v in ppo_kwargs.items()}
+    rows["discount γ"] = _value(gamma)
+    rows["environments per rollout"] = _value(n_envs)
+    for k, v in policy_kwargs.items():
+        if k == "net_arch" and isinstance(v, dict):
+            v = "; ".join(f"{'actor' if part == 'pi' else 'critic' if part == 'vf' else part}: "
+                          f"{' x '.join(map(str, widths))}" for part, widths in v.items())
+        rows[f"network ({k})"] = v if isinstance(v, str) else _value(v)
+    rows["PPO steps per run, straight / curved"] = " / ".join(_value(x) for x in budget.timesteps)
+    rows["PPO runs per expert, straight / curved"] = " / ".join(_value(x) for x in budget.runs)
+    return pd.DataFrame({"value": rows}).rename_axis(None)
+
+
+def feature_label(name: str) -> str:
+    """A trajectory feature of ``basis.trajectory_features`` in words: "q90[2]" -> "90th
+    percentile of last action 0: maintain speed"."""
+    stats = {"mean": "mean", "std": "spread", "q10": "10th percentile", "q50": "median", "q90": "90th percentile"}
+    if "[" not in name:
+        return name
+    stat, index = name[:-1].split("[")
+    return f"{stats.get(stat, stat)} of {racing.OBSERVATION[int(index)]}"
+
+
+def loadings_frame(loadings) -> pd.DataFrame:
+    """``basis.top_loadings`` as a table: each feature in words and its weight."""
+    return pd.DataFrame({"weight": [figures(w, 2) for _, w in loadings]},
+                        index=pd.Index([feature_label(n) for n, _ in loadings], name="feature"))

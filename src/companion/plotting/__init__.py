@@ -204,9 +204,9 @@ def plot_cap_trace(ax: Axes, trace: dict[str, np.ndarray], upper: np.ndarray, ar
     H = trace["index"][:, arm]
     t = np.arange(1, H.size + 1)
     ok = np.isfinite(H)
-    ax.plot(t[ok], trace["capped_index"][ok, arm], color="C1", lw=6, alpha=0.45, zorder=1,
+    ax.plot(t[ok], trace["capped_index"][ok, arm], color="C1", lw=5, alpha=0.3, zorder=1,
             solid_capstyle="butt", label=f"$\\min\\{{H_{arm}, h_{arm}\\}}$ (capped index)")
-    ax.plot(t[ok], H[ok], color="C0", lw=1.2, zorder=2, label=f"$H_{arm}$ (UCB index)")
+    ax.plot(t[ok], H[ok], color="C0", lw=1.4, zorder=4, label=f"$H_{arm}$ (UCB index)")
     ax.axhline(upper[arm], color="C3", ls=(0, (4, 3)), lw=1.2, zorder=3, label=f"$h_{arm}$ (causal cap)")
     ax.set_xscale("log")
     ax.set_xlabel("round $t$")

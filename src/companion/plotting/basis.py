@@ -66,6 +66,6 @@ def plot_table2(ax, t: Table2, zoom: bool = False, legend: bool = True) -> None:
         shown = np.concatenate([t.empirical_mean, t.true_value, t.expert_value, t.upper])
         pad = 0.1 * (shown.max() - shown.min())
         ax.set_ylim(shown.min() - pad, shown.max() + pad)
-        ax.set_title("zoomed on the means and the caps", fontsize=10)
+        ax.set_title("zoomed on the means and the caps of eq. (4)", fontsize=10)
     if legend:
         ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=10)
