@@ -406,7 +406,7 @@ def _fmt_p(p: float) -> str:
     return "< 0.0001" if p < 1e-4 else _fmt(p, 2)
 
 
-def _p_relation(p: float) -> str:
+def p_relation(p: float) -> str:
     """``"= 0.03"`` or ``"< 0.0001"``: a p-value after its relation sign."""
     text = _fmt_p(p)
     return text if text.startswith("<") else f"= {text}"
@@ -453,5 +453,5 @@ def summary(claims: Sequence[Claim]) -> str:
                  if c.trials_needed is not None else "no effect to detect")
         lines.append(f"- *{c.name}*: **{c.verdict}** (`{c.statistic}` = {_fmt(c.estimate)}"
                      f"{' ' + c.unit if c.unit else ''}{vs}, 95% interval [{_fmt(c.lo)}, {_fmt(c.hi)}], "
-                     f"{c.trials} trials, Holm p {_p_relation(c.holm_p)}; {power}).")
+                     f"{c.trials} trials, Holm p {p_relation(c.holm_p)}; {power}).")
     return "\n".join(lines)

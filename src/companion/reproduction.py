@@ -24,7 +24,8 @@ from .bandit import example1
 from .paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from .results import run_experiment
 from .table2 import table2 as build_table2
-from .tables import arm
+from .claims import p_relation
+from .tables import PAPER_FIELDS, arm
 
 def example1_rows() -> list[dict]:
     """Example 1: the exact values of our model of Table 1 beside the printed ones."""
@@ -40,15 +41,13 @@ def example1_rows() -> list[dict]:
 def table2_rows(t) -> list[dict]:
     """Table 2: our racing analogue (a :class:`companion.basis.Table2`) beside the printed one."""
     rows = []
-    # the paper's E[V|do(mu_k)] runs the expert without its context (its Sec. 4), so it is set
-    # beside our experts' values; the clones' values, which the bandit deploys, have no printed twin
-    for key, paper_key, sym in (("empirical_mean", "empirical_mean", "E[V | {m}]"),
-                                ("expert_value", "true_value", "E[V | do({m})], expert run"),
-                                ("true_value", None, "E[V | do({m})], clone run"),
-                                ("lower", "lower", "l of {m}"), ("upper", "upper", "h of {m}, eq. (4)")):
+    # tables.PAPER_FIELDS sets the paper's true value beside our experts' values
+    for key, sym in (("empirical_mean", "E[V | {m}]"), ("expert_value", "E[V | do({m})], expert run"),
+                     ("true_value", "E[V | do({m})], clone run"), ("lower", "l of {m}"),
+                     ("upper", "h of {m}, eq. (4)")):
         for k in range(min(2, len(t.p))):
             ours = float(getattr(t, key)[k])
-            paper = PAPER_TABLE2[paper_key][k] if paper_key else np.nan
+            paper = PAPER_TABLE2[PAPER_FIELDS[key]][k] if key in PAPER_FIELDS else np.nan
             se = f"SE {t.true_value_se[k]:.3f}" if key == "true_value" else ""
             rows.append({"result": f"Table 2 ({t.profile})", "quantity": sym.format(m=arm(k)), "paper": paper,
                          "ours": ours, "difference": ours - paper, "uncertainty": se})
@@ -63,8 +62,8 @@ def claim_rows(result) -> list[dict]:
         c = claims[key]
         rows.append({"result": f"Figure 2b ({result.profile}, {result.trials} trials)", "quantity": text,
                      "paper": "holds (by its text)", "ours": c.verdict, "difference": np.nan,
-                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], Holm p "
-                                    + ("< 0.0001" if c.holm_p < 1e-4 else f"= {c.holm_p:.2g}")})
+                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], "
+                                    f"Holm p {p_relation(c.holm_p)}"})
     return rows
 
 

@@ -26,7 +26,7 @@ def _value(v):
         return "yes" if v else "no"
     if isinstance(v, float):
         return f"{v:.4g}"
-    return f"{v:,}" if isinstance(v, int) and not isinstance(v, bool) else str(v)
+    return f"{v:,}" if isinstance(v, int) else str(v)
 
 
 def figures(v: float, digits: int = 3) -> str:
@@ -127,8 +127,10 @@ TABLE2_ROWS = {"p": "P(μₖ), share of the records", "empirical_mean": "E[V | �
                "expert_value": "E[V | do(μₖ)], expert run", "lower": "lₖ, lower bound",
                "upper": "hₖ, eq. (4)", "upper3": "hₖ, eq. (3)"}
 """Table2 field -> row label; the paper prints the mean, one true value, lₖ and hₖ (eq. (4))."""
-_PAPER_FIELDS = {"empirical_mean": "empirical_mean", "expert_value": "true_value", "lower": "lower",
-                 "upper": "upper"}
+PAPER_FIELDS = {"empirical_mean": "empirical_mean", "expert_value": "true_value", "lower": "lower",
+                "upper": "upper"}
+"""Table2 field -> the paper's printed row beside it: its one "true value" is the expert's run
+(its Sec. 4), so it sits beside ``expert_value``; the clones' values have no printed twin."""
 
 
 def table2_frame(t, paper: bool = True):
@@ -139,7 +141,7 @@ def table2_frame(t, paper: bool = True):
     for k in range(len(t.p)):
         cols[f"{arm(k)}, ours"] = {label: figures(float(getattr(t, f)[k])) for f, label in TABLE2_ROWS.items()}
         if paper and k < 2:
-            cols[f"{arm(k)}, paper"] = {TABLE2_ROWS[f]: figures(PAPER_TABLE2[q][k]) for f, q in _PAPER_FIELDS.items()}
+            cols[f"{arm(k)}, paper"] = {TABLE2_ROWS[f]: figures(PAPER_TABLE2[q][k]) for f, q in PAPER_FIELDS.items()}
     return pd.DataFrame(cols).reindex(list(TABLE2_ROWS.values())).fillna("").rename_axis("Table 2")
 
 
