@@ -56,6 +56,42 @@ def test_simulate_matches_causal_ucb_exactly(tie, bound, cell):
         assert np.array_equal(ref, out["arms"][j])
 
 
+@pytest.mark.parametrize("explore", ["log", "inverse"])
+@pytest.mark.parametrize("mean_rule", ["running", "paper"])
+def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
+    """The errata chapter's readings of Algorithm 1 (f(i) = 1/i, line 7 as printed) run
+    through batch.simulate: the same arms and final means as CausalUCB, and errata's
+    regret curves are bandit.simulate_regret's."""
+    from companion import errata
+    from companion.bandit import simulate_regret
+    from companion.ucb import inverse_explore, log_explore
+
+    f = {"log": log_explore, "inverse": inverse_explore}[explore]
+    model, seeds, T = Cell(p_context=0.3, scale=36.0).model(), [0, 5], 600
+    kw = dict(scale=36.0, explore=f, mean_rule=mean_rule)
+    out = simulate(study.episodes(model, T, seeds), **kw)
+    for j, s in enumerate(seeds):
+        bandit = CausalUCB(model.n_arms, seed=s, **kw)
+        table = model.sample_rounds(T, np.random.default_rng(s), study.NOISE)
+        arms = []
+        for t in range(T):
+            k = bandit.select()
+            bandit.update(k, table[t][k])
+            arms.append(k)
+        assert np.array_equal(out["arms"][j], arms)
+        assert np.array_equal(out["means"][j], bandit.means)
+    ref = simulate_regret(model, lambda s: CausalUCB(model.n_arms, seed=s, **kw), T, seeds, study.NOISE)
+    assert np.array_equal(errata.final_regret(model, T, seeds, study.NOISE, **kw), ref)
+
+
+def test_simulate_rejects_bad_explore_and_mean_rule():
+    values = np.zeros((1, 5, 2))
+    with pytest.raises(ValueError, match=r"explore\(3\)=-1"):
+        simulate(values, explore=lambda i: -1.0 if i == 3 else 1.0)
+    with pytest.raises(ValueError, match="mean_rule='typo'"):
+        simulate(values, mean_rule="typo")
+
+
 def test_simulate_prunes_like_line1():
     model = Cell().model()
     values = study.episodes(model, 50, [0, 1])
@@ -147,6 +183,24 @@ def test_tie_rules_rows(monkeypatch):
     out = study.tie_rules(TINY)
     assert set(out) == {"mean", "random", "index", "plain UCB"}
     assert out["mean"]["regret_ucb"] == out["plain UCB"]["regret_ucb"]
+
+
+def test_tie_scale_rows_are_read_from_the_map_and_equal_the_computed_ones(tiny_map, monkeypatch):
+    scales = (144.0, study.RACING_SCALE, 1.0)
+    computed = study.grid_tie_scale(TINY, orders=study.ORDERS, scales=scales)
+    with monkeypatch.context() as mp:   # the map holds them: nothing may be run again
+        mp.setattr(studymap, "grid_tie_scale", lambda *a, **k: pytest.fail("rows recomputed"))
+        from_map = studymap.tie_scale_rows(TINY, scales)
+        ties = studymap.tie_rules(TINY, 144.0)
+    assert from_map == computed
+    grid_only = ("panel", "cap_matters")   # what a grid adds to run_cell's row
+    assert {t: {k: v for k, v in ties[t].items() if k not in grid_only} for t in study.TIE_RULES} == \
+        {t: r for t, r in study.tie_rules(TINY).items() if t != "plain UCB"}
+    assert ties["plain UCB"] == study.tie_rules(TINY)["plain UCB"]
+    # another budget is not the map's: computed
+    other = StudyBudget(seeds=3, horizon=50, records=100, n_records=(20,), boot=20)
+    assert studymap.tie_scale_rows(other, (1.0,), orders=("best=1",)) == \
+        study.grid_tie_scale(other, scales=(1.0,))
 
 
 def test_map_figure_smoke(tiny_map):

@@ -53,6 +53,24 @@ def test_episode_and_evaluation_are_seeded():
         Evaluator((0.7, 0.7), 4, 0.99, make_env=stand_in_env)
 
 
+def test_evaluator_recalls_a_policy_that_acts_alike_and_drives_a_changed_one():
+    env = stand_in_env()
+    policy = make_model(env, KWARGS, stand_in_policy(1, 0), 1e-4, 0).policy
+    ev = Evaluator((0.7, 0.3), 4, 0.99, make_env=stand_in_env)
+    first = ev.returns(policy)
+    first[:] = 99.0                                   # the caller's copy, not the evaluator's
+    fresh = Evaluator((0.7, 0.3), 4, 0.99, make_env=stand_in_env).returns(policy)
+    assert np.array_equal(ev.returns(policy), fresh) and ev.driven == 1
+    with torch.no_grad():                             # the critic does not act: recalled
+        policy.value_net.bias.add_(1.0)
+    assert np.array_equal(ev.returns(policy), fresh) and ev.driven == 1
+    with torch.no_grad():                             # the actor changed: driven again
+        policy.action_net.bias.copy_(torch.tensor([0.0, -5.0, 5.0, 0.0, 0.0]))
+    changed = ev.returns(policy)
+    assert ev.driven == 2 and not np.array_equal(changed, fresh)
+    assert np.array_equal(changed, Evaluator((0.7, 0.3), 4, 0.99, make_env=stand_in_env).returns(policy))
+
+
 def test_update_changes_policy_and_frozen_arm_does_not():
     env = stand_in_env()
     sd = stand_in_policy(0, 0)

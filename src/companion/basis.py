@@ -54,6 +54,8 @@ class BasisBudget:
             raise ValueError(f"held_out={self.held_out} must be in [0, 1)")
 
 
+# ci clones from 120 expert episodes, full from 300: ci takes more passes (100 against 30),
+# so that both get a similar number of gradient steps (about 12,000 and 9,000 episode passes)
 BUDGETS = {"ci": BasisBudget(bc_epochs=100, track_episodes=200, n_eval_episodes=400),
            "full": BasisBudget(bc_epochs=30, track_episodes=200, n_eval_episodes=2000)}
 """ci clones from 120 expert episodes, full from 300: ci's 100 passes give its smaller

@@ -11,25 +11,31 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bandit import BanditModel, simulate_regret
-from .ucb import CausalUCB
+from .bandit import BanditModel
+from .batch import simulate
+from .study import episodes, regret_curve
+
+
+def _runs(model: BanditModel, horizon: int, seeds, noise: float, bandit_kwargs: dict) -> dict:
+    # Algorithm 1's arm selection as CausalUCB(n_arms, seed=s, **bandit_kwargs) makes it on
+    # seed s's episodes, all seeds at once (batch.simulate reproduces CausalUCB exactly)
+    kw = dict(bandit_kwargs)
+    if kw.pop("tie", "mean") == "random":
+        raise ValueError("tie='random' draws from CausalUCB's own generator: run CausalUCB itself")
+    return simulate(episodes(model, horizon, seeds, noise), **kw)
 
 
 def final_regret(model: BanditModel, horizon: int, seeds, noise: float = 0.0, **bandit_kwargs) -> np.ndarray:
-    """Regret curves (seeds, horizon) of ``CausalUCB(n_arms, seed=s, **bandit_kwargs)`` on ``model``."""
-    return simulate_regret(model, lambda s: CausalUCB(model.n_arms, seed=s, **bandit_kwargs), horizon, seeds, noise)
+    """Regret curves (seeds, horizon) of ``CausalUCB(n_arms, seed=s, **bandit_kwargs)`` on
+    ``model``, seed ``s``'s episodes as :func:`companion.bandit.simulate_regret` draws them."""
+    return regret_curve(model, _runs(model, horizon, seeds, noise, bandit_kwargs)["arms"])
 
 
 def line7_estimates(model: BanditModel, horizon: int, seeds, noise: float = 0.0, **bandit_kwargs) -> np.ndarray:
     """``V_hat_k - E[r | do(a=k)]`` per seed and arm after ``horizon`` rounds of
     ``CausalUCB(..., **bandit_kwargs)`` (e.g. ``mean_rule="paper"``): how far line 7's
     estimate ends from the arm's true value. Shape (seeds, n_arms)."""
-    out = []
-    for s in seeds:
-        bandit = CausalUCB(model.n_arms, seed=s, **bandit_kwargs)
-        simulate_regret(model, lambda _: bandit, horizon, [s], noise)
-        out.append(bandit.means - model.interventional_means())
-    return np.array(out)
+    return _runs(model, horizon, seeds, noise, bandit_kwargs)["means"] - model.interventional_means()
 
 
 def _check_arm(model: BanditModel, k: int) -> int:

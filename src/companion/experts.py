@@ -79,9 +79,13 @@ class ExpertBudget:
 BUDGETS = {
     "ci": ExpertBudget(timesteps=(49_152, 196_608), runs=(1, 4), eval_episodes=40, min_finish_rate=0.95,
                        n_episodes=120),
-    "full": ExpertBudget(timesteps=(98_304, 327_680), runs=(2, 4), eval_episodes=200, min_finish_rate=0.95,
+    "full": ExpertBudget(timesteps=(98_304, 327_680), runs=(2, 3), eval_episodes=200, min_finish_rate=0.95,
                          n_episodes=300),
 }
+# full trains 2 + 3 runs in two processes: the three long curved-track runs and the two short
+# straight-track ones fill both processes for about the time of two curved runs each (a fourth
+# curved run, once part of this budget, cost a third of the stage and was not the one chosen
+# in the builds on this machine)
 
 N_ENVS = 8
 """environment copies per PPO rollout (a DummyVecEnv: one process, one torch thread)"""

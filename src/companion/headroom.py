@@ -234,8 +234,20 @@ def upper_reference(profile: str | None = None) -> dict:
 def references(profile: str | None = None, ppo: bool = True, progress: bool = False) -> dict[str, dict]:
     """Name -> mixed value with its 95% interval on the scoring seeds, for the oracle, the
     tuned drivers and (if ``ppo``) the PPO references; plus ``h`` (no interval: it is a
-    number of the data)."""
+    number of the data). Cached: the oracle's key (which holds the basis stage and what it
+    stands on), this stage's budget, the environment and the code."""
     name, hb = _profile_budget(profile)
+    params = {"oracle": oracle.oracle_params(name), "budget": asdict(hb), "ppo": bool(ppo),
+              "env": artifacts.env_fingerprint(racing.ENV_ID), "code": artifacts.code_key(__name__)}
+
+    def build(folder: Path) -> None:
+        (folder / "references.json").write_text(json.dumps(_references(name, hb, ppo, progress), indent=1))
+
+    return artifacts.cached("headroom-references", params, build,
+                            lambda f: json.loads((f / "references.json").read_text()), verbose=False)
+
+
+def _references(name: str, hb: HeadroomBudget, ppo: bool, progress: bool) -> dict[str, dict]:
     policy, _ = oracle.load_oracle(name, progress=progress)
     score = Evaluator(P, hb.score_per_context, racing.GAMMA, seed=SCORING_SEED)
     out = {"oracle (PPO, chapter 07)": mixed(score.returns(policy))}

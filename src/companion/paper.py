@@ -23,7 +23,7 @@ PAPER_CLAIMS = {
     "fewer episodes than direct imitation": "Alg. 1 needs fewer episodes than direct imitation",
     "less variance than plain UCB": "Alg. 1 has the lowest training variance (vs UCB)",
     "less variance than direct imitation": "Alg. 1 has the lowest training variance (vs direct imitation)",
-    "beats direct imitation": "Alg. 1 ends above direct imitation",
+    "beats direct imitation": "Alg. 1 improves the learner's policy faster than imitation learning",
     "fewer episodes on the worse arm than plain UCB": "the caps cut the exploration of the worse basis policy",
 }
 """The claims the paper's text makes about Figure 2b (paraphrased), keyed by our claim names."""

@@ -56,10 +56,10 @@ CONSTANTS: dict[str, tuple[str, str]] = {
     "V_MAX": ("fastest speed, units/step", _OURS),
     "DV_UP": ("speed gained by one accelerate, units/step", _OURS),
     "DV_DOWN": ("speed shed by one decelerate, units/step: braking is slow", _OURS),
-    "TURN_GAIN": ("a turn action turns TURN_GAIN / (1 + v)^2 rad: faster turns wider", _OURS),
+    "TURN_GAIN": ("a turn action turns TURN_GAIN / (1 + v)² rad: faster turns wider", _OURS),
     "CAR_LENGTH": ("car length, units", _OURS), "CAR_WIDTH": ("car width, units", _OURS),
-    "RAY_ANGLE": ("side rays point this far left / right of the heading, rad", _OURS),
-    "RAY_RANGE": ("reach of the three rays, units; a reading is distance / RAY_RANGE", _OURS),
+    "RAY_ANGLE": ("side rays point this far left and right of the heading, rad", _OURS),
+    "RAY_RANGE": ("reach of the three rays, units; a reading is distance ÷ RAY_RANGE", _OURS),
     "WIDTH": ("corridor width of both tracks, units", _OURS),
     "STRAIGHT_LENGTH": ("start to finish line, straight track (U = 0), units", _OURS),
     "ARC_RADIUS": ("centre-line radius of the three 90-degree curves (U = 1), units", _OURS),
@@ -69,14 +69,14 @@ CONSTANTS: dict[str, tuple[str, str]] = {
     "BEHIND": ("the corridor is closed this far behind the start, units", _OURS),
     "BEYOND": ("the walls run on (open) this far past the finish line, units", _OURS),
     "START_JITTER": ("start offset across the corridor (units) and heading (rad), "
-                     "uniform in +-", _OURS),
+                     "uniform in ±(this value)", _OURS),
     "P_STRAIGHT": ("P(U = 0), the probability of the straight track", _PAPER),
     "R_FINISH": ("reward for crossing the finish line (terminates)", _PAPER),
     "R_CONTACT": ("reward for a step in contact with a wall", _PAPER),
     "R_STEP": ("reward for every other step", _PAPER),
     "MAX_STEPS": ("steps before truncation", _PAPER),
     "MAX_CONTACTS": ("contact steps that terminate an episode", _OURS),
-    "GAMMA": ("discount of the return V = sum_t GAMMA^t r_t (paper: gamma <= 1)", _OURS),
+    "GAMMA": ("discount γ of the return V = Σₜ γᵗ rₜ (the paper asks only γ ≤ 1)", _OURS),
 }
 """Name -> (meaning, origin) of every constant; the chapter tabulates it with the values."""
 

@@ -22,6 +22,7 @@ per call, used where a rollout calls it at every step).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import operator
 from collections.abc import Callable, Sequence
@@ -90,6 +91,21 @@ def actor(policy: ActorCriticPolicy) -> Callable[[np.ndarray], np.ndarray]:
         return x / x.sum(axis=1, keepdims=True)
 
     return probs
+
+
+def actor_digest(policy: ActorCriticPolicy) -> str:
+    """SHA-256 of the weights that decide the policy's actions: the actor's layers that
+    :func:`actor` reads (the critic does not act), or the whole state dict when
+    :func:`actor` would fall back to SB3. Two policies with one digest act alike."""
+    h = hashlib.sha256()
+    if type(policy.features_extractor).__name__ == "FlattenExtractor":
+        modules = [*policy.mlp_extractor.policy_net, policy.action_net]
+        tensors = [(f"{i}.{n}", t) for i, m in enumerate(modules) for n, t in m.state_dict().items()]
+    else:
+        tensors = sorted(policy.state_dict().items())
+    for name, t in tensors:
+        h.update(name.encode() + t.detach().cpu().numpy().tobytes())
+    return h.hexdigest()
 
 
 def sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -249,13 +265,19 @@ class Evaluator:
         self.contexts = np.repeat(np.arange(len(self.p)), n_per_context)
         make_env = make_env or racing.make
         self.envs = [make_env() for _ in self.contexts]
+        self._scored: dict[str, np.ndarray] = {}
+        self.driven = 0
+        """how many policies were driven through the episodes (the others were recalled)"""
 
     def returns(self, policy: ActorCriticPolicy) -> np.ndarray:
         """Every evaluation episode's return V, shape (n_contexts, n_per_context)."""
-        rng, pi = np.random.default_rng(self.seed), actor(policy)
-        starts = [(self.seed + j, {"context": int(u)}) for j, u in enumerate(self.contexts)]
-        ro = run(self.envs, starts, lambda obs, ids: sample(pi(obs), rng), self.gamma)
-        return ro.returns.reshape(len(self.p), self.n)
+        key = actor_digest(policy)
+        if key not in self._scored:
+            rng, pi = np.random.default_rng(self.seed), actor(policy)
+            starts = [(self.seed + j, {"context": int(u)}) for j, u in enumerate(self.contexts)]
+            ro = run(self.envs, starts, lambda obs, ids: sample(pi(obs), rng), self.gamma)
+            self._scored[key], self.driven = ro.returns.reshape(len(self.p), self.n), self.driven + 1
+        return self._scored[key].copy()
 
     def __call__(self, policy: ActorCriticPolicy) -> float:
         """The P(U)-weighted mixed value."""

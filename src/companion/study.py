@@ -169,6 +169,12 @@ def regret_of(model: BanditModel, arms: np.ndarray) -> np.ndarray:
     return (value.max() - value)[arms].sum(axis=1)
 
 
+def regret_curve(model: BanditModel, arms: np.ndarray) -> np.ndarray:
+    """Cumulative pseudo-regret after each round per run, shape ``arms.shape``."""
+    value = model.interventional_means()
+    return np.cumsum((value.max() - value)[arms], axis=1)
+
+
 class _Runs:
     """Episodes and plain-UCB runs shared by the cells that meet the same model (common random numbers)."""
 
@@ -290,14 +296,11 @@ def regret_curves(cell: Cell, B: StudyBudget) -> dict[str, np.ndarray]:
     cell.check()
     runs = _Runs(range(B.seeds), B.horizon)
     model = cell.model()
-    value = model.interventional_means()
-    gaps = value.max() - value
     lower, upper = runs.bounds(model, int(cell.n_records or B.records), cell.bound)
     draws = tie_uniforms(B.horizon, runs.seeds) if cell.tie == "random" else None
     alg = simulate(runs.values(model), lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
     ucb = simulate(runs.values(model), scale=cell.scale)
-    return {"Algorithm 1": np.cumsum(gaps[alg["arms"]], axis=1),
-            "plain UCB": np.cumsum(gaps[ucb["arms"]], axis=1)}
+    return {"Algorithm 1": regret_curve(model, alg["arms"]), "plain UCB": regret_curve(model, ucb["arms"])}
 
 
 def cap_matters(row: dict) -> bool:
@@ -313,6 +316,11 @@ def cap_matters(row: dict) -> bool:
 P_CONTEXT = (0.1, 0.2, 0.5, 0.7, 0.9)
 ACCURACY = (0.6, 0.75, 0.9, 0.99)
 SCALES = (1.0, 9.0, 36.0, 144.0)
+RACING_SCALE = 144.0 / 79
+"""the racing chapters' scale 1 in Example 1's units: (V_u - V_l)^2 = 144 over the racing
+return range's (1 - (-7.9))^2 = 79.21, rounded as chapter 03 rounds it"""
+TIE_SCALES = (1.0, RACING_SCALE, 9.0, 36.0, 144.0)
+"""the scales of the tie x scale panels (chapter 03's table reads its rows from them)"""
 GAPS = (0.1, 0.25, 0.5, 1.0)
 PANELS = {"p_context x accuracy": ("p_context", "accuracy"),
           "n_records x scale": ("n_records", "scale"),
@@ -345,7 +353,7 @@ def grid_records_scale(B: StudyBudget, runs: _Runs | None = None) -> list[dict]:
 
 
 def grid_tie_scale(B: StudyBudget, runs: _Runs | None = None, orders=("best=1",),
-                   scales=SCALES, jobs: int = 1) -> list[dict]:
+                   scales=TIE_SCALES, jobs: int = 1) -> list[dict]:
     """The tie rule x the exploration scale (x the arm order, for chapter 03's table).
     With ``jobs`` > 1 and two orders, each order runs in its own process (same rows)."""
     if jobs > 1 and len(orders) > 1:

@@ -21,8 +21,8 @@ from joblib import Parallel, delayed
 from . import artifacts
 from .intersect import grid_intersected
 from .profiles import PROFILES, current, jobs
-from .study import (StudyBudget, budget, grid_gap_bound, grid_p_context_accuracy, grid_records_scale,
-                    grid_tie_scale)
+from .study import (ORDERS, TIE_RULES, TIE_SCALES, StudyBudget, budget, grid_gap_bound, grid_p_context_accuracy,
+                    grid_records_scale, grid_tie_scale)
 
 def bandit_map(profile: str | None = None) -> dict[str, list[dict]]:
     """Every bandit grid of the study under ``profile``: ``{"bandit": rows, "intersected": rows}``.
@@ -71,6 +71,27 @@ def _bandit_map(B: StudyBudget, jobs: int = 1) -> dict[str, list[dict]]:
     rows = [r for w in ("p_context x accuracy", "n_records x scale", "gap x bound", "tie x scale",
                         "tie x scale x order") for r in got[w]]
     return {"bandit": rows, "intersected": got["intersected"]}
+
+
+def tie_scale_rows(B: StudyBudget, scales, orders=ORDERS, jobs: int = 1) -> list[dict]:
+    """The rows of ``grid_tie_scale(B, orders=orders, scales=scales)``, in its order.
+
+    A cell's row depends on the cell and the budget alone, so when ``B`` is the map's
+    budget and the map's tie panels hold every scale asked for, the rows are the map's
+    (cached; built if missing); otherwise they are computed.
+    """
+    if B != budget() or not set(map(float, scales)) <= set(TIE_SCALES):
+        return grid_tie_scale(B, orders=orders, scales=scales, jobs=jobs)
+    got = {(r["order"], r["tie"], r["scale"]): r for r in bandit_map()["bandit"]
+           if r["panel"] in ("tie x scale", "tie x scale x order")}
+    return [{**got[(o, t, float(s))], "panel": "tie x scale"} for o in orders for t in TIE_RULES for s in scales]
+
+
+def tie_rules(B: StudyBudget, scale: float = 144.0) -> dict[str, dict]:
+    """:func:`companion.study.tie_rules` (each tie rule, and plain UCB, on Example 1 at
+    ``scale``), from the map's rows when it holds them (:func:`tie_scale_rows`)."""
+    rows = {r["tie"]: r for r in tie_scale_rows(B, (scale,), orders=("best=1",))}
+    return {**rows, "plain UCB": {"regret_ucb": rows["mean"]["regret_ucb"], "n": B.seeds, "horizon": B.horizon}}
 
 
 def to_json(result: dict, racing: list | None = None) -> dict:

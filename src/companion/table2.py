@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
+from joblib import Parallel, delayed
 
 from . import artifacts, experts, profiles
 from .basis import BUDGETS, Basis, BasisBudget, basis_params, load_basis
@@ -96,17 +98,24 @@ def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict,
         p, mean = empirical_summary(b.labels, b.returns, k)
         lower, upper = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=True)
         lower3, upper3 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=False)
-        runs = [simulate(pol, env_id, bb.n_eval_episodes, seed=bb.seed + 1000 + j,
-                         progress=progress) for j, pol in enumerate(b.policies)]   # do(mu_k): U ~ P(U)
+        ari, purity, majority = context_agreement(b.labels, **kw)
+        models = experts.load_experts(budget=kw["budget"], env_id=env_id)
+        # do(mu_k), U ~ P(U); then the paper's reading: the expert of the arm's majority
+        # context, run without its context. Each run has its own seeds: side by side in
+        # ``jobs`` processes they give what they give one after the other.
+        calls = [(pol, bb.seed + 1000 + j) for j, pol in enumerate(b.policies)] + \
+                [(models[int(u)].policy, bb.seed + 3000 + j) for j, u in enumerate(majority)]
+        n_jobs = profiles.jobs()
+        if n_jobs > 1:
+            done = Parallel(n_jobs=min(n_jobs, len(calls)))(
+                delayed(_simulate)(pol, env_id, bb.n_eval_episodes, seed) for pol, seed in calls)
+        else:
+            done = [_simulate(pol, env_id, bb.n_eval_episodes, seed, progress) for pol, seed in calls]
+        runs, expert_runs = done[:k], done[k:]
         by_u = [[r.returns[r.contexts == u].mean() if np.any(r.contexts == u) else np.nan for u in (0, 1)]
                 for r in runs]
-        ari, purity, majority = context_agreement(b.labels, **kw)
         true = np.array([r.returns.mean() for r in runs])
         se = np.array([r.returns.std(ddof=1) / np.sqrt(len(r.returns)) for r in runs])
-        # the paper's reading: the expert of the arm's majority context, run without its context
-        models = experts.load_experts(budget=kw["budget"], env_id=env_id)
-        expert_runs = [simulate(models[int(u)].policy, env_id, bb.n_eval_episodes, seed=bb.seed + 3000 + j,
-                                progress=progress) for j, u in enumerate(majority)]
         expert_value = np.array([r.returns.mean() for r in expert_runs])
         expert_se = np.array([r.returns.std(ddof=1) / np.sqrt(len(r.returns)) for r in expert_runs])
         np.savez(folder / "table2.npz", p=p, empirical_mean=mean, true_value=true, true_value_se=se,
@@ -115,6 +124,11 @@ def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict,
                  gamma=b.gamma, v_min=b.v_min, v_max=b.v_max, profile=profile,
                  n_expert_episodes=len(b.labels), n_eval_episodes=bb.n_eval_episodes)
     return build
+
+
+def _simulate(policy, env_id: str, n: int, seed: int, progress: bool = False):
+    torch.set_num_threads(1)   # one torch thread in every process, as in the serial run
+    return simulate(policy, env_id, n, seed=seed, progress=progress)
 
 
 def _load_table(folder: Path) -> Table2:

@@ -211,3 +211,36 @@ def test_glossary_links_every_symbol():
         cells = re.findall(r"<td[^>]*>(.*?)</td>", row, re.S)
         assert len(cells) == 4, row[:200]
         assert '<a class="reference internal"' in cells[2], f"glossary row without a link: {cells[0][:120]}"
+
+
+def test_algorithm_box_numbers_its_lines_as_the_paper():
+    """The typeset Algorithm 1 (chapter 03) shows lines 1 to 10 in order; the loop body
+    (lines 4-8) is a list nested in line 3, so its wrapped lines stay indented."""
+    from html.parser import HTMLParser
+
+    html = _page("notebooks/03_causal_ucb.html")
+    start = html.find('id="alg-transfer"')
+    assert start > 0, "no Algorithm 1 box (id alg-transfer) on chapter 03"
+    box = html[start:html.find("</section>", start) if "</section>" in html[start:] else None]
+
+    class Lines(HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.stack, self.numbers, self.depths = [], [], []
+
+        def handle_starttag(self, tag, attrs):
+            if tag == "ol":
+                self.stack.append(int(dict(attrs).get("start") or 1))
+            elif tag == "li" and self.stack:
+                self.numbers.append(self.stack[-1])
+                self.depths.append(len(self.stack))
+                self.stack[-1] += 1
+
+        def handle_endtag(self, tag):
+            if tag == "ol" and self.stack:
+                self.stack.pop()
+
+    p = Lines()
+    p.feed(box)
+    assert p.numbers[:10] == list(range(1, 11)), p.numbers
+    assert p.depths[3:8] == [2] * 5 and {p.depths[i] for i in (0, 1, 2, 8, 9)} == {1}, p.depths

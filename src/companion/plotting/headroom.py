@@ -46,7 +46,7 @@ def plot_racing_table(ax: Axes, cells: Sequence[dict]) -> None:
     for x in trap:
         ax.axvspan(x - 0.02, x + 0.02, color="0.9", zorder=0)
     ax.set(xlabel="P(U = 0)", ylabel="value", title="Table 2 across P(U = 0) (grey: trap)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(loc="lower right")
 
 
 def plot_racing_gain(ax: Axes, cells: Sequence[dict], measure: str = "worse_share") -> None:
@@ -93,7 +93,7 @@ def plot_references(ax: Axes, refs: Mapping[str, dict], best_basis: float | None
             ax.plot([r["lo"], r["hi"]], [yi, yi], color=PALETTE[3] if bold else PALETTE[0], lw=2.5 if bold else 1.5)
     if best_basis is not None:
         ax.axvline(best_basis, color="0.4", ls="--", lw=1, label="best basis policy")
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(loc="lower right")
     ax.set_yticks(y, names)
     ax.set(xlabel="mixed value E[V | do(pi)]", title="References (95% intervals)")
 
@@ -110,4 +110,4 @@ def plot_ppo_curves(ax: Axes, curves: Mapping[str, Sequence], levels: Mapping[st
     for j, (name, v) in enumerate((levels or {}).items()):
         ax.axhline(v, color="0.3", lw=1, ls=(":", "--", "-.")[j % 3], label=name)
     ax.set(xlabel="PPO environment steps", ylabel="mixed value", title="What PPO steps buy")
-    ax.legend(fontsize=8)
+    ax.legend()
