@@ -202,3 +202,20 @@ def test_prebuild_builds_side_by_side(cache):
 def _stage(k: str) -> str:
     return artifacts.cached("prebuilt", {"k": k}, lambda f: (f / "x.txt").write_text(k),
                             lambda f: (f / "x.txt").read_text(), verbose=False)
+
+
+def test_prebuild_starts_no_process_for_what_is_cached(cache, monkeypatch):
+    artifacts.prebuild([(_stage, (k,)) for k in ("a", "b")], jobs=2)
+    started = []
+    monkeypatch.setattr(artifacts, "Parallel", lambda **kw: started.append(kw) or (lambda jobs: list(jobs)))
+    artifacts.prebuild([(_stage, (k,)) for k in ("a", "b")], jobs=2)     # both cached: loads only
+    assert not started
+    artifacts.prebuild([(_stage, (k,)) for k in ("a", "c", "d")], jobs=2)  # two to build
+    assert len(started) == 1
+    # work done outside a build stops the probe before it is done
+    ran = []
+
+    def outside(k):
+        artifacts.must_build("prebuilt")
+        ran.append(k)
+    assert not artifacts._in_cache(outside, ("e",)) and not ran

@@ -99,6 +99,14 @@ def is_valid(folder: Path, params: Mapping[str, Any]) -> bool:
     return True
 
 
+_PROBING: list[bool] = []
+"""non-empty while :func:`prebuild` asks whether a call would build anything"""
+
+
+class _Missing(Exception):
+    """raised by :func:`cached` while probing, for an artifact that would have to be built"""
+
+
 _NESTED: list[float] = []
 """per build in progress in this process, the seconds its nested (upstream) builds took"""
 
@@ -115,6 +123,8 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
         computed elsewhere (another process, a cluster worker); else ``build`` is timed.
     """
     folder = artifact_path(stage, params)
+    if _PROBING and not (folder.exists() and is_valid(folder, params)):
+        raise _Missing(stage)
     if folder.exists() and not is_valid(folder, params):
         if verbose:
             print(f"[artifacts] {folder.name}: stale or damaged, rebuilding")
@@ -158,13 +168,36 @@ def prebuild(calls, jobs: int) -> None:
     args)``, each a cached stage (or a function of them) whose result is stored here. With
     ``jobs`` > 1 they run in that many joblib processes, and nothing is sent back (the
     caller then loads each result from the cache); with one job this does nothing, and the
-    caller's own calls build the stages in order. Results do not depend on it."""
+    caller's own calls build the stages in order. Calls whose stages are all in the cache
+    are found first, in this process, and start no process. Results do not depend on it."""
     calls = list(calls)
+    if jobs > 1 and len(calls) > 1:
+        calls = [c for c in calls if not _in_cache(*c)]   # no processes to start for loads
     if jobs > 1 and len(calls) > 1:
         # joblib reuses its worker processes, which keep the environment they started with:
         # send the switches that decide where and what is built with every call
         env = {k: v for k, v in os.environ.items() if k.startswith("COMPANION_")}
         Parallel(n_jobs=min(jobs, len(calls)))(delayed(_discard)(env, fn, *args) for fn, args in calls)
+
+
+def must_build(stage: str) -> None:
+    """Call before computing a result that :func:`cached` will store (work done outside
+    its ``build``): while :func:`prebuild` probes, this stops the call there."""
+    if _PROBING:
+        raise _Missing(stage)
+
+
+def _in_cache(fn, args) -> bool:
+    """Whether ``fn(*args)`` only loads: run here with every :func:`cached` call made to
+    raise instead of building, and stop at the first one that would build."""
+    _PROBING.append(True)
+    try:
+        fn(*args)
+        return True
+    except _Missing:
+        return False
+    finally:
+        _PROBING.pop()
 
 
 def _discard(env: dict, fn, *args) -> None:

@@ -82,10 +82,9 @@ BUDGETS = {
     "full": ExpertBudget(timesteps=(98_304, 327_680), runs=(2, 3), eval_episodes=200, min_finish_rate=0.95,
                          n_episodes=300),
 }
-# full trains 2 + 3 runs in two processes: the three long curved-track runs and the two short
-# straight-track ones fill both processes for about the time of two curved runs each (a fourth
-# curved run, once part of this budget, cost a third of the stage and was not the one chosen
-# in the builds on this machine)
+# full trains 2 + 3 runs in two processes, the long curved-track runs first: two processes are
+# busy for about the time of two curved runs each (a fourth curved run, once part of this
+# budget, added a third to the stage and was not the one chosen in the builds on this machine)
 
 N_ENVS = 8
 """environment copies per PPO rollout (a DummyVecEnv: one process, one torch thread)"""
@@ -213,8 +212,9 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
             "cautious": bool(budget.cautious[u])}))
 
     def build(folder: Path) -> None:
-        Parallel(n_jobs=profiles.jobs(jobs))(delayed(one)(u, j, folder)
-                                             for u in (0, 1) for j in range(budget.runs[u]))
+        # the longest runs first, so that the short ones fill the processes at the end
+        runs = sorted(((u, j) for u in (0, 1) for j in range(budget.runs[u])), key=lambda r: -budget.timesteps[r[0]])
+        Parallel(n_jobs=profiles.jobs(jobs))(delayed(one)(u, j, folder) for u, j in runs)
         choice = {}
         for u in (0, 1):   # the reliable run with the best return on its own track (else the most reliable)
             reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(budget.runs[u])]

@@ -61,7 +61,7 @@ class HeadroomBudget:
     score_per_context: int
     """scoring episodes per context for every reference"""
     ppo_steps: int
-    """PPO steps of each PPO reference (the longer one: beyond the oracle's own); 200,000 in
+    """PPO steps of each PPO reference (the longer one: beyond the oracle's own); 50,000 in
     full, what the book's time budget leaves for these references"""
     bc_episodes: int
     """driver episodes (U ~ P(U)) behaviour-cloned into the policy that PPO starts from"""
@@ -78,7 +78,7 @@ class HeadroomBudget:
 
 BUDGETS = {"ci": HeadroomBudget(tune_per_context=10, score_per_context=40, ppo_steps=20_480, bc_episodes=40,
                                 bc_epochs=20, checkpoints=2),
-           "full": HeadroomBudget(tune_per_context=50, score_per_context=200, ppo_steps=100_000,
+           "full": HeadroomBudget(tune_per_context=50, score_per_context=200, ppo_steps=50_000,
                                   bc_episodes=300, bc_epochs=30, checkpoints=10)}
 
 

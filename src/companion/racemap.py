@@ -60,7 +60,7 @@ class RaceMapBudget:
 
 
 BUDGETS = {"ci": RaceMapBudget(table_per_context=200, replay_trials=40, online_trials=4),
-           "full": RaceMapBudget(table_per_context=200, replay_trials=100, online_trials=6)}
+           "full": RaceMapBudget(table_per_context=200, replay_trials=100, online_trials=4)}
 
 
 def is_default(p: float) -> bool:

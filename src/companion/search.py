@@ -25,16 +25,17 @@ from .transfer import BUDGETS, SCHEME, STAGE, racing_setup, reference, run_trial
 
 SCHEMES = {
     "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
-    "tiny-lr": Finetune(lr=1e-5, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
     "replay-small-step": Finetune(lr=1e-4, update_every=4, replay=16, epochs=4, minibatch=256, critic_warmup=8),
     "ppo-replay": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256),
     "ppo-replay+anchor": Finetune(lr=1e-3, update_every=8, replay=32, epochs=5, minibatch=256, anchor=0.1),
     "sb3-rollouts": SCHEME,
 }
-"""The fine-tuning schemes: SB3's PPO defaults on one episode at a time, and the same with
-a tiny step; small steps on a short replay with a warmed critic; larger steps on a replay
-of the arm's last 32 episodes every 8 of its episodes, without and with a pull toward
-pi_BC; and SB3's own PPO settings on SB3-sized batches (the headline scheme)."""
+"""The fine-tuning schemes: SB3's PPO defaults on one episode at a time; small steps on a
+short replay with a warmed critic; larger steps on a replay of the arm's last 32 episodes
+every 8 of its episodes, without and with a pull toward pi_BC; and SB3's own PPO settings
+on SB3-sized batches (the headline scheme). (A sixth scheme, SB3's defaults with a step of
+1e-5, was dropped for the book's time budget: one update per episode made it the costliest
+run of the search, and the replay schemes already show what small steps do.)"""
 
 
 SEEDS = {"ci": 1, "full": 3}

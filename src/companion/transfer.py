@@ -69,8 +69,9 @@ SCHEME = Finetune(lr=3e-4, update_every=32, replay=32, epochs=10, minibatch=256,
 """The online-improvement scheme of line 6 in the headline runs (``sb3-rollouts`` in
 :data:`companion.search.SCHEMES`): SB3's own PPO settings on SB3-sized batches, one
 on-policy update on the arm's last 32 episodes every 32 of them, 10 epochs at lr 3e-4.
-It ranked first in the search at the full profile (seeds 100-102, which no headline
-trial uses); chapter 07 shows the search."""
+It was chosen in an earlier round of the search (chapter 07 shows the search as it runs
+now, on seeds 100-102, which no headline trial uses; over three seeds it cannot separate
+the best schemes, and which one has the highest mean varies from machine to machine)."""
 
 
 def racing_env() -> gym.Env:
@@ -291,6 +292,8 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = Non
     trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
     params = {t: {**setup.params(), "trial": t} for t in trials}
     todo = [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
+    if todo:
+        artifacts.must_build(STAGE)
     with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
               disable=not progress) as bar:
         for t, result in _execute(setup, todo, jobs, scheduler):
