@@ -87,17 +87,17 @@ def paper_causal_graphs() -> plt.Figure:
         policy mu, R_V and mu give V;
     (c) the learner: its policy sees no U, but U still acts on the return V.
     """
-    fig, axes = plt.subplots(1, 3, figsize=(9.0, 2.8))
+    fig, axes = plt.subplots(1, 3, figsize=(7.0, 2.5))   # the column's width: 10 pt stays 10 pt
     draw_causal_graph(axes[0], {"U": (1, 1.1), "s": (0, 0.55), "a": (1, 0.0), "V": (2, 0.55)},
                       [("U", "a"), ("U", "V"), ("s", "a"), ("a", "V")], hidden=["U"],
-                      title="(a) expert: $\\pi_e(a\\mid s, U)$")
+                      title="(a) expert $\\pi_e(a\\mid s, U)$")
     draw_causal_graph(axes[1], {"$R_\\mu$": (0.4, 1.1), "$R_V$": (1.6, 1.1),
                                 "$\\mu$": (0.4, 0.0), "V": (1.6, 0.0)},
                       [("$R_\\mu$", "$\\mu$"), ("$R_V$", "V"), ("$\\mu$", "V")],
-                      hidden=["$R_\\mu$", "$R_V$"], title="(b) auxiliary expert: $U=(R_\\mu, R_V)$")
+                      hidden=["$R_\\mu$", "$R_V$"], title="(b) $U = (R_\\mu, R_V)$")
     draw_causal_graph(axes[2], {"U": (1, 1.1), "s": (0, 0.55), "a": (1, 0.0), "V": (2, 0.55)},
                       [("U", "V"), ("s", "a"), ("a", "V")], hidden=["U"],
-                      title="(c) learner: $\\pi(a\\mid s)$")
+                      title="(c) learner $\\pi(a\\mid s)$")
     fig.tight_layout()
     return fig
 

@@ -157,7 +157,9 @@ def plot_deferred(d: dict):
                        label=f"cap binds until about {d['cap_binds_until']}")
         ax.set_xlabel("episode")
         ax.set_xscale("log")
-        ax.legend(fontsize=10, loc="upper right")
+    # the windowed shares start at the first full window: the top panel's left is empty
+    top.legend(fontsize=10, loc="lower left")
+    bottom.legend(fontsize=10, loc="upper right")
     top.set_ylabel(f"share on a worse arm, per {w} episodes")
     bottom.set_ylabel("cumulative share on a worse arm")
     fig.tight_layout()
