@@ -22,12 +22,12 @@ export OPENBLAS_CORETYPE ?= Haswell
 
 venv: $(STAMP)
 
-# --no-compile: Python compiles each module the first time it is imported (a few seconds
-# once) instead of pip compiling every file of every package (about 40 s of the install)
+# pip compiles every module at install (about 40 s): where PYTHONDONTWRITEBYTECODE is set, as
+# on this machine, Python would otherwise compile torch & co. anew in every process it starts
 $(STAMP): environment.lock pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --no-compile --upgrade pip
-	$(PY) -m pip install --quiet --no-compile $(PIP_ARGS) -r environment.lock
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet $(PIP_ARGS) -r environment.lock
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
