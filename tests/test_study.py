@@ -82,6 +82,12 @@ def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
         assert np.array_equal(out["means"][j], bandit.means)
     ref = simulate_regret(model, lambda s: CausalUCB(model.n_arms, seed=s, **kw), T, seeds, study.NOISE)
     assert np.array_equal(errata.final_regret(model, T, seeds, study.NOISE, **kw), ref)
+    # with eq. (4)'s common cap the tie rule decides: it must reach the simulation
+    lo, hi = (b[0] for b in study.data_bounds(model, 50, [0], "eq4"))
+    capped = dict(kw, lower=lo, upper=hi, tie="index")
+    by_index = simulate_regret(model, lambda s: CausalUCB(model.n_arms, seed=s, **capped), T, seeds, study.NOISE)
+    assert np.array_equal(errata.final_regret(model, T, seeds, study.NOISE, **capped), by_index)
+    assert not np.array_equal(by_index, errata.final_regret(model, T, seeds, study.NOISE, **dict(capped, tie="mean")))
 
 
 def test_simulate_rejects_bad_explore_and_mean_rule():

@@ -19,10 +19,9 @@ from .study import episodes, regret_curve
 def _runs(model: BanditModel, horizon: int, seeds, noise: float, bandit_kwargs: dict) -> dict:
     # Algorithm 1's arm selection as CausalUCB(n_arms, seed=s, **bandit_kwargs) makes it on
     # seed s's episodes, all seeds at once (batch.simulate reproduces CausalUCB exactly)
-    kw = dict(bandit_kwargs)
-    if kw.pop("tie", "mean") == "random":
+    if bandit_kwargs.get("tie") == "random":
         raise ValueError("tie='random' draws from CausalUCB's own generator: run CausalUCB itself")
-    return simulate(episodes(model, horizon, seeds, noise), **kw)
+    return simulate(episodes(model, horizon, seeds, noise), **bandit_kwargs)
 
 
 def final_regret(model: BanditModel, horizon: int, seeds, noise: float = 0.0, **bandit_kwargs) -> np.ndarray:
