@@ -22,12 +22,15 @@ export OPENBLAS_CORETYPE ?= Haswell
 
 venv: $(STAMP)
 
-# pip compiles every module at install (about 40 s): where PYTHONDONTWRITEBYTECODE is set, as
-# on this machine, Python would otherwise compile torch & co. anew in every process it starts
+# Byte-code is written when a module is first imported, not at install: pip's compile step
+# compiles every module of every package (about 70 s here), most of which no process imports.
+# Where PYTHONDONTWRITEBYTECODE is set (as on this machine) nothing would be cached at all and
+# every process would compile torch & co. anew, so it is unset for everything make runs.
+unexport PYTHONDONTWRITEBYTECODE
 $(STAMP): environment.lock pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet $(PIP_ARGS) -r environment.lock
+	$(PY) -m pip install --quiet --no-compile --upgrade pip
+	$(PY) -m pip install --quiet --no-compile $(PIP_ARGS) -r environment.lock
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
@@ -86,23 +89,37 @@ browser-deps:
 
 # Progress bars are for a terminal or a live kernel: COMPANION_PROGRESS=0 keeps them out of
 # the executed chapters (and so out of the built pages).
+# First every cached stage of the ci profile is built (python -m companion all, two processes
+# where the work splits), so that the tests, which run in two processes (pytest-xdist, each
+# test file in one of them: a chapter's cells run in order in one kernel), only load them.
 # Each chapter is executed once: nbval runs it as a test and stores the executed notebook
 # in the build's jupyter-cache (conftest.py), where the -W build finds it by the hash of
 # its code cells; a chapter that failed or changed is not found there and is executed
 # again. The build's log says which chapters it took from the cache and which it ran.
+# Chromium (browser-deps) installs in the background meanwhile where no password is asked
+# (root, or when it is already there); else first, in the foreground.
 TEST_BUILD := .test_build
-test: $(STAMP) browser-deps
-	rm -rf $(TEST_BUILD)
+CI_ENV   := COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1
+test: $(STAMP)
+	rm -rf $(TEST_BUILD) && mkdir -p $(TEST_BUILD)
+	@if [ "$$(id -u)" = 0 ] || { command -v chromium && command -v chromedriver; } >/dev/null; then \
+	  ( $(MAKE) --no-print-directory browser-deps > $(TEST_BUILD)/browser-deps.log 2>&1; \
+	    echo $$? > $(TEST_BUILD)/browser-deps.rc ) & \
+	else $(MAKE) --no-print-directory browser-deps && echo 0 > $(TEST_BUILD)/browser-deps.rc; fi
 	@start=$$(date +%s); \
-	COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
-	  $(PY) -m pytest -q --durations=15 || exit 1; \
+	$(CI_ENV) $(PY) -m companion all --profile ci || exit 1; \
+	built=$$(date +%s); \
+	$(CI_ENV) NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
+	  $(PY) -m pytest -q -n 2 --dist loadfile --durations=15 || exit 1; \
 	mid=$$(date +%s); \
-	{ COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
+	{ $(CI_ENV) $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
 	  echo $$? > $(TEST_BUILD)/build.rc; } 2>&1 | tee $(TEST_BUILD)/build.log; \
 	[ "$$(cat $(TEST_BUILD)/build.rc)" = 0 ] || exit 1; \
-	echo "make test: pytest $$(( mid - start )) s, book build $$(( $$(date +%s) - mid )) s;" \
+	echo "make test: stages $$(( built - start )) s, pytest $$(( mid - built )) s, book build $$(( $$(date +%s) - mid )) s;" \
 	  "chapters from nbval's cache: $$(grep -c 'Using cached notebook' $(TEST_BUILD)/build.log)," \
 	  "executed again by the build: $$(grep -c 'Executing notebook using' $(TEST_BUILD)/build.log)"
+	@while [ ! -f $(TEST_BUILD)/browser-deps.rc ]; do sleep 1; done; \
+	[ "$$(cat $(TEST_BUILD)/browser-deps.rc)" = 0 ] || { cat $(TEST_BUILD)/browser-deps.log; exit 1; }
 	BOOK_HTML=$(TEST_BUILD)/_build/html $(PY) -m pytest -q tests/browser
 
 clean:

@@ -26,8 +26,24 @@ def test_expert_is_the_best_reliable_run(cache):
     for u in (0, 1):
         ok = [r for r in bundle.runs[u] if r["finish_rate"] >= TINY.min_finish_rate]
         assert bundle.report[u] == max(ok, key=lambda r: r["mean_return"])
-        assert bundle.report[u]["seed"] == TINY.seed + bundle.chosen[u]
+        assert bundle.report[u]["seed"] == TINY.seed + TINY.first_run[u] + bundle.chosen[u]
         np.testing.assert_array_equal(bundle.curves[u], bundle.run_curves[u][bundle.chosen[u]])
+
+
+def test_a_budget_that_leaves_out_low_seeds_trains_the_same_runs(cache):
+    # what justifies ExpertBudget.first_run: run j's outcome depends on its seed alone
+    later = dataclasses.replace(TINY, runs=(1, 1), first_run=(0, 1))
+    every, some = (experts.expert_bundle(budget=b, env_id=STAND_IN) for b in (TINY, later))
+    assert [r["seed"] for r in every.runs[1]] == [TINY.seed, TINY.seed + 1]
+    assert [r["seed"] for r in some.runs[1]] == [TINY.seed + 1]
+    assert some.runs[1][0] == every.runs[1][1] and some.runs[0] == every.runs[0]
+    np.testing.assert_array_equal(some.run_curves[1][0], every.run_curves[1][1])
+
+
+@pytest.mark.parametrize("first_run", [(0,), (0, -1), (0, 1.5)])
+def test_a_bad_first_run_names_the_value(first_run):
+    with pytest.raises(ValueError, match=r"first_run="):
+        dataclasses.replace(TINY, first_run=first_run)
 
 
 def test_dataset_has_no_context_field(cache):

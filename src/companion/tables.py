@@ -359,6 +359,8 @@ def ppo_settings_frame(ppo_kwargs: dict, policy_kwargs: dict, gamma: float, n_en
         rows[f"network ({k})"] = v if isinstance(v, str) else _value(v)
     rows["PPO steps per run, straight / curved"] = " / ".join(_value(x) for x in budget.timesteps)
     rows["PPO runs per expert, straight / curved"] = " / ".join(_value(x) for x in budget.runs)
+    rows["PPO seeds, straight / curved"] = " / ".join(
+        ", ".join(str(budget.seed + f + j) for j in range(n)) for f, n in zip(budget.first_run, budget.runs))
     return pd.DataFrame({"value": rows}).rename_axis(None)
 
 
