@@ -119,6 +119,6 @@ def deferred(setup: Setup, pools: np.ndarray, trials: int, best_arm: int, episod
                                 "share(Alg. 1) - share(UCB)", share["causal_ucb"] - share["ucb"], "<0",
                                 unit="share of episodes"),
                    paired_claim(f"less regret than plain UCB, {horizon} episodes", "regret(Alg. 1) - regret(UCB)",
-                                regret["causal_ucb"] - regret["ucb"], "<0", unit="return x episodes")]
+                                regret["causal_ucb"] - regret["ucb"], "<0", unit="return × episodes")]
     out["claims"] = adjust(claims)
     return out

@@ -133,7 +133,7 @@ class TransferResult:
             out.append(cl.paired_claim(f"fewer episodes than {label}", f"found(Alg. 1) - found({name})",
                                        a["found"] - s[other]["found"], "<0", unit="episodes"))
             out.append(cl.paired_claim(f"less regret than {label}", f"regret(Alg. 1) - regret({name})",
-                                       a["regret"] - s[other]["regret"], "<0", unit="return x episodes"))
+                                       a["regret"] - s[other]["regret"], "<0", unit="return × episodes"))
             curves = {m: smooth(self.runs[m]["returns"][trials], self.window) for m in ("causal_ucb", other)}
             out.append(cl.spread_claim(f"less variance than {label}", f"variability(Alg. 1) - variability({name})",
                                        curves["causal_ucb"], curves[other], "<0", unit="return"))
