@@ -37,9 +37,12 @@ $(STAMP): environment.lock pyproject.toml
 # jupyter-cache re-executes a chapter only when its own cells change; a chapter's output
 # also depends on the package, so a changed src/companion or lock re-executes every chapter
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
-# is built first (python -m companion all, two processes where the work splits), then the
-# chapters run two at a time into the build's jupyter-cache (book/_ext/execute_chapters.py),
-# and jupyter-book renders them from there. Then the fresh
+# is built (python -m companion all, two processes where the work splits) while the chapters
+# run, up to four at a time, into the build's jupyter-cache (book/_ext/execute_chapters.py):
+# a chapter that needs a stage not yet built waits for it (artifacts' build lock), so the
+# chapters fill the cores the stages leave idle. The reproduction chapter, which tabulates
+# the stages' costs, runs once they are all built; jupyter-book renders the chapters from
+# the cache. Then the fresh
 # results are compared with results/reference-full.json (companion.reference): a result that
 # moved beyond its tolerance fails the build with the table of differences.
 book: $(STAMP)
@@ -48,8 +51,13 @@ book: $(STAMP)
 	if [ ! -f _build/.src-digest ] || [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
 	  echo "make book: src/companion or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
-	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
-	  $(PY) -m companion all --profile full || exit 1; \
+	mkdir -p _build; rm -f _build/stages.rc; \
+	( COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
+	  $(PY) -m companion all --profile full; echo $$? > _build/stages.rc ) & \
+	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
+	  $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
+	while [ ! -f _build/stages.rc ]; do sleep 1; done; \
+	[ $$rc = 0 ] && [ "$$(cat _build/stages.rc)" = 0 ] || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
 	  $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 2 || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
@@ -89,9 +97,11 @@ browser-deps:
 
 # Progress bars are for a terminal or a live kernel: COMPANION_PROGRESS=0 keeps them out of
 # the executed chapters (and so out of the built pages).
-# First every cached stage of the ci profile is built (python -m companion all, two processes
-# where the work splits), so that the tests, which run in two processes (pytest-xdist, each
-# test file in one of them: a chapter's cells run in order in one kernel), only load them.
+# The tests run in two processes (pytest-xdist; each test file in one of them, so that a
+# chapter's cells run in order in one kernel) beside python -m companion all, which builds
+# every cached stage of the ci profile in the order the chapters need them: a test that
+# needs a stage still being built waits for it (artifacts' build lock) instead of building
+# it again, and the stages' single-process stretches leave no core idle.
 # Each chapter is executed once: nbval runs it as a test and stores the executed notebook
 # in the build's jupyter-cache (conftest.py), where the -W build finds it by the hash of
 # its code cells; a chapter that failed or changed is not found there and is executed
@@ -107,15 +117,17 @@ test: $(STAMP)
 	    echo $$? > $(TEST_BUILD)/browser-deps.rc ) & \
 	else $(MAKE) --no-print-directory browser-deps && echo 0 > $(TEST_BUILD)/browser-deps.rc; fi
 	@start=$$(date +%s); \
-	$(CI_ENV) $(PY) -m companion all --profile ci || exit 1; \
-	built=$$(date +%s); \
+	( $(CI_ENV) $(PY) -m companion all --profile ci > $(TEST_BUILD)/stages.log 2>&1; \
+	  echo $$? > $(TEST_BUILD)/stages.rc ) & \
 	$(CI_ENV) NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
-	  $(PY) -m pytest -q -n 2 --dist loadfile --durations=15 || exit 1; \
+	  $(PY) -m pytest -q -n 2 --dist loadfile --durations=15; rc=$$?; \
+	while [ ! -f $(TEST_BUILD)/stages.rc ]; do sleep 1; done; cat $(TEST_BUILD)/stages.log; \
+	[ $$rc = 0 ] && [ "$$(cat $(TEST_BUILD)/stages.rc)" = 0 ] || exit 1; \
 	mid=$$(date +%s); \
 	{ $(CI_ENV) $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
 	  echo $$? > $(TEST_BUILD)/build.rc; } 2>&1 | tee $(TEST_BUILD)/build.log; \
 	[ "$$(cat $(TEST_BUILD)/build.rc)" = 0 ] || exit 1; \
-	echo "make test: stages $$(( built - start )) s, pytest $$(( mid - built )) s, book build $$(( $$(date +%s) - mid )) s;" \
+	echo "make test: stages and pytest $$(( mid - start )) s, book build $$(( $$(date +%s) - mid )) s;" \
 	  "chapters from nbval's cache: $$(grep -c 'Using cached notebook' $(TEST_BUILD)/build.log)," \
 	  "executed again by the build: $$(grep -c 'Executing notebook using' $(TEST_BUILD)/build.log)"
 	@while [ ! -f $(TEST_BUILD)/browser-deps.rc ]; do sleep 1; done; \

@@ -35,3 +35,19 @@ def test_a_stored_chapter_is_found_by_the_book_build(tmp_path):
     # the book reads the chapter with myst-nb's reader: it must hash to the stored record
     as_book = read_myst_markdown_notebook(path.read_text(encoding="utf-8"), add_source_map=True, path=path)
     assert cache.match_cache_notebook(as_book).uri == str(path)
+
+
+def _pretend(path, cache_path, timeout):
+    return Path(path).name, 0.0, None
+
+
+def test_all_but_last_leaves_the_reproduction_chapter_for_a_later_call(tmp_path, monkeypatch, capsys):
+    import re
+
+    monkeypatch.setattr(ex, "run_one", _pretend)      # the pool's workers are forked: they see it
+    notebooks = [p.name for p in ex.toc_order() if ex.is_notebook(p)]
+    assert ex.main(["--cache", str(tmp_path / "cache"), "--jobs", "2", "--all-but-last"]) == 0
+    ran = re.findall(r"execute_chapters: (\S+) executed", capsys.readouterr().out)
+    assert sorted(ran) == sorted(notebooks[:-1])
+    assert ex.main(["--cache", str(tmp_path / "cache"), "--jobs", "2"]) == 0
+    assert sorted(re.findall(r"execute_chapters: (\S+) executed", capsys.readouterr().out)) == sorted(notebooks)

@@ -69,7 +69,33 @@ def test_failed_build_leaves_nothing(cache):
     with pytest.raises(RuntimeError):
         artifacts.cached("s", {"a": 1}, build, load)
     assert not artifacts.artifact_path("s", {"a": 1}).exists()
-    assert not any(cache.iterdir())
+    assert [p.name for p in cache.iterdir()] == [".locks"]     # no partial result, only the lock
+
+
+BUILD_ONCE = """
+import json, sys, time
+from pathlib import Path
+from companion import artifacts
+
+def build(folder):
+    with open(sys.argv[1], "a") as log:
+        log.write("built\\n")
+    time.sleep(1.5)              # long enough for the other process to arrive meanwhile
+    (folder / "x.json").write_text("7")
+
+print(artifacts.cached("s", {"a": 1}, build, lambda f: json.loads((f / "x.json").read_text())))
+"""
+
+
+def test_two_processes_that_need_one_artifact_build_it_once(cache, tmp_path):
+    import subprocess
+    import sys
+    log = tmp_path / "builds.log"
+    procs = [subprocess.Popen([sys.executable, "-c", BUILD_ONCE, str(log)], stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=120)[0].strip() for p in procs]
+    assert [p.returncode for p in procs] == [0, 0] and outs == ["7", "7"]
+    assert log.read_text().splitlines() == ["built"]            # the second waited, then loaded
 
 
 def test_cli_lists_stages(capsys):

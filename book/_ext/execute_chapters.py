@@ -1,16 +1,20 @@
 """Execute the book's chapters into its jupyter-cache, several at a time.
 
-``make book`` first builds every cached stage (``python -m companion all``), so a chapter
-only loads results, draws and checks; chapters are then independent and this script
-runs them ``--jobs`` at a time (each in its own kernel, in its own folder, as myst-nb
-would) and stores each executed notebook in the build's jupyter-cache. The book build
-that follows finds every chapter there ("Using cached notebook") and executes none.
+``make book`` runs this script beside ``python -m companion all``, which builds every
+cached stage: a chapter that needs a stage still being built waits for it (the
+artifacts' build lock) and then loads it, so chapters only load results, draw and check,
+and are independent of one another. This script runs them ``--jobs`` at a time (each in
+its own kernel, in its own folder, as myst-nb would) and stores each executed notebook
+in the build's jupyter-cache. The book build that follows finds every chapter there
+("Using cached notebook") and executes none.
 
 It stays exact: a chapter is read with myst-nb's own reader, so its cache record has the
 hash that the build looks up, and it runs with the build's timeout. A chapter already in
 the cache with the same code is skipped. The last chapter of the table of contents (the
-reproduction chapter, which tabulates the others' execution times) runs after all others.
-A chapter that fails stops the script with its traceback and exit code 1.
+reproduction chapter, which tabulates the others' execution times and the stages'
+costs) runs after all others, and ``--all-but-last`` leaves it out, for a second call
+once every stage is built. A chapter that fails stops the script with its traceback and
+exit code 1.
 
     python book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 2
 """
@@ -70,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache", default=str(ROOT / "_build" / ".jupyter_cache"), help="the build's jupyter-cache folder")
     ap.add_argument("--jobs", type=int, default=2, help="chapters executed at once")
     ap.add_argument("--timeout", type=int, default=7200, help="seconds per cell (the build's execute.timeout)")
+    ap.add_argument("--all-but-last", action="store_true",
+                    help="leave out the last chapter (the reproduction chapter) for a later call")
     args = ap.parse_args(argv)
     from jupyter_cache import get_cache
 
@@ -85,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         print("execute_chapters: every chapter is in the cache")
         return 0
     final = notebooks[-1]   # the reproduction chapter reads the others' execution records
-    first, last = [p for p in todo if p != final], [p for p in todo if p == final]
+    first, last = [p for p in todo if p != final], [p for p in todo if p == final and not args.all_but_last]
     start = time.perf_counter()
     for batch in (first, last):
         if not batch:
@@ -100,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                         other.cancel()
                     return 1
                 print(f"execute_chapters: {name} executed in {seconds:.1f} s", flush=True)
-    print(f"execute_chapters: {len(todo)} chapter(s) in {time.perf_counter() - start:.0f} s wall-clock")
+    print(f"execute_chapters: {len(first) + len(last)} chapter(s) in {time.perf_counter() - start:.0f} s wall-clock")
     return 0
 
 

@@ -5,7 +5,10 @@ everything that made it (the stage's parameters, seeds, profile budgets and the
 companion's version). The folder holds the payload files written by the stage and a
 ``MANIFEST.json`` with the parameters and the SHA-256 of every payload file. A folder
 whose manifest is missing, whose parameters differ, or whose files do not match their
-hashes is stale or damaged: it is deleted and rebuilt, never silently used.
+hashes is stale or damaged: it is deleted and rebuilt, never silently used. Processes
+that need the same missing artifact at once (two notebooks, the tests beside
+``python -m companion all``) build it once: the others wait for its build's lock
+(``<root>/.locks/``) and then load it.
 
 The code that made an artifact is part of its key: :func:`code_key` digests the source
 of the stage's module and of every package module it imports, found by reading the
@@ -20,6 +23,7 @@ The root is ``$COMPANION_CACHE`` if set, else ``artifacts/`` at the repository r
 from __future__ import annotations
 
 import ast
+import contextlib
 import hashlib
 import importlib
 import inspect
@@ -125,42 +129,75 @@ def cached(stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
     folder = artifact_path(stage, params)
     if _PROBING and not (folder.exists() and is_valid(folder, params)):
         raise _Missing(stage)
-    if folder.exists() and not is_valid(folder, params):
-        if verbose:
-            print(f"[artifacts] {folder.name}: stale or damaged, rebuilding")
-        shutil.rmtree(folder)
-    if not folder.exists():
-        tmp = Path(tempfile.mkdtemp(prefix=f".{stage}-", dir=cache_root()))
-        try:
-            start = time.perf_counter()
-            _NESTED.append(0.0)   # seconds spent in the upstream stages this build triggers
-            try:
-                build(tmp)
-            finally:
-                upstream = _NESTED.pop()
-            total = time.perf_counter() - start
-            if _NESTED:
-                _NESTED[-1] += total
-            # this stage's own time: upstream builds are recorded in their own manifests
-            seconds = total - upstream if build_seconds is None else float(build_seconds)
-            files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
-            if not files:
-                raise RuntimeError(f"stage {stage!r} wrote no files")
-            manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files,
-                        "build_seconds": round(seconds, 2), "seconds_with_upstream": round(total, 2),
-                        "built": time.strftime("%Y-%m-%d %H:%M:%S"),
-                        "machine": _machine()}
-            (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
-            if folder.exists():  # built concurrently by another process: keep theirs
-                shutil.rmtree(tmp)
-            else:
-                tmp.rename(folder)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+    if not (folder.exists() and is_valid(folder, params)):
+        with _lock(folder.name):
+            _build(folder, stage, params, build, verbose, build_seconds)
     elif verbose:
         print(f"[artifacts] {folder.name}: loaded from cache")
     return load(folder)
+
+
+def held(stage: str, params: Mapping[str, Any]):
+    """A context that holds the build lock of ``stage`` for ``params`` (a context
+    manager): for work that :func:`cached` does not wrap, such as trials computed in
+    other processes and stored one by one, so that a second process that needs the
+    same work waits for the first and then finds it in the cache."""
+    return _lock(artifact_path(stage, params).name)
+
+
+@contextlib.contextmanager
+def _lock(name: str):
+    """Hold the lock ``name`` (an exclusive ``flock`` on ``<root>/.locks/<name>.lock``,
+    released when the process ends, however it ends); without ``fcntl`` (not POSIX) none."""
+    try:
+        import fcntl
+    except ImportError:   # pragma: no cover
+        yield
+        return
+    locks = cache_root() / ".locks"
+    locks.mkdir(exist_ok=True)
+    with open(locks / f"{name}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _build(folder: Path, stage: str, params: Mapping[str, Any], build: Callable[[Path], None],
+           verbose: bool, build_seconds: float | None) -> None:
+    """Build ``folder`` under its lock, unless another process did while this one waited."""
+    if folder.exists() and is_valid(folder, params):
+        return
+    if folder.exists():
+        if verbose:
+            print(f"[artifacts] {folder.name}: stale or damaged, rebuilding")
+        shutil.rmtree(folder)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{stage}-", dir=cache_root()))
+    try:
+        start = time.perf_counter()
+        _NESTED.append(0.0)   # seconds spent in the upstream stages this build triggers
+        try:
+            build(tmp)
+        finally:
+            upstream = _NESTED.pop()
+        total = time.perf_counter() - start
+        if _NESTED:
+            _NESTED[-1] += total
+        # this stage's own time: upstream builds are recorded in their own manifests
+        seconds = total - upstream if build_seconds is None else float(build_seconds)
+        files = {p.name: _sha256(p) for p in sorted(tmp.iterdir()) if p.is_file()}
+        if not files:
+            raise RuntimeError(f"stage {stage!r} wrote no files")
+        manifest = {"stage": stage, "params": json.loads(_canonical(params)), "files": files,
+                    "build_seconds": round(seconds, 2), "seconds_with_upstream": round(total, 2),
+                    "built": time.strftime("%Y-%m-%d %H:%M:%S"),
+                    "machine": _machine()}
+        (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
+        tmp.rename(folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def prebuild(calls, jobs: int) -> None:

@@ -291,16 +291,21 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = Non
     jobs = profiles_jobs(jobs)
     trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
     params = {t: {**setup.params(), "trial": t} for t in trials}
-    todo = [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
-    if todo:
+    def missing() -> list[int]:
+        return [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
+
+    if missing():
         artifacts.must_build(STAGE)
-    with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
-              disable=not progress) as bar:
-        for t, result in _execute(setup, todo, jobs, scheduler):
-            seconds = sum(float(r["seconds"]) for r in result.values())   # compute time in the worker
-            artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False,
-                             build_seconds=seconds)
-            bar.update()
+        # one process at a time computes this setup's trials: another waits, then loads them
+        with artifacts.held(STAGE + "s", setup.params()):
+            todo = missing()
+            with tqdm(total=len(trials), initial=len(trials) - len(todo), desc="transfer trials",
+                      disable=not progress) as bar:
+                for t, result in _execute(setup, todo, jobs, scheduler):
+                    seconds = sum(float(r["seconds"]) for r in result.values())   # compute time in the worker
+                    artifacts.cached(STAGE, params[t], lambda f, r=result: _save(r, f), _load, verbose=False,
+                                     build_seconds=seconds)
+                    bar.update()
     return [artifacts.cached(STAGE, params[t], lambda f, t=t: _save(run_trial(setup, t), f),
                              _load, verbose=False) for t in trials]
 
