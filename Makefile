@@ -39,8 +39,9 @@ $(STAMP): environment.lock pyproject.toml
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
 # is built (python -m companion all, two processes where the work splits) while the chapters
 # run, up to four at a time, into the build's jupyter-cache (book/_ext/execute_chapters.py):
-# a chapter that needs a stage not yet built waits for it (artifacts' build lock), so the
-# chapters fill the cores the stages leave idle. The reproduction chapter, which tabulates
+# a chapter that needs a stage not yet built waits for it (artifacts' build lock), and the
+# chapters run at the lowest priority (nice), so they fill the cores the stages leave idle
+# without slowing the stages down. The reproduction chapter, which tabulates
 # the stages' costs, runs once they are all built; jupyter-book renders the chapters from
 # the cache. Then the fresh
 # results are compared with results/reference-full.json (companion.reference): a result that
@@ -55,7 +56,7 @@ book: $(STAMP)
 	( COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
 	  $(PY) -m companion all --profile full; echo $$? > _build/stages.rc ) & \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
-	  $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
+	  nice -n 19 $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
 	while [ ! -f _build/stages.rc ]; do sleep 1; done; \
 	[ $$rc = 0 ] && [ "$$(cat _build/stages.rc)" = 0 ] || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
@@ -101,7 +102,9 @@ browser-deps:
 # chapter's cells run in order in one kernel) beside python -m companion all, which builds
 # every cached stage of the ci profile in the order the chapters need them: a test that
 # needs a stage still being built waits for it (artifacts' build lock) instead of building
-# it again, and the stages' single-process stretches leave no core idle.
+# it again, and the tests run at the lowest priority (nice), so they take only the cores
+# the stages leave idle. The JupyterLab test (tests/browser/test_lab.py) needs no built
+# book and runs among them; the other browser tests read the built pages, after the build.
 # Each chapter is executed once: nbval runs it as a test and stores the executed notebook
 # in the build's jupyter-cache (conftest.py), where the -W build finds it by the hash of
 # its code cells; a chapter that failed or changed is not found there and is executed
@@ -119,8 +122,10 @@ test: $(STAMP)
 	@start=$$(date +%s); \
 	( $(CI_ENV) $(PY) -m companion all --profile ci > $(TEST_BUILD)/stages.log 2>&1; \
 	  echo $$? > $(TEST_BUILD)/stages.rc ) & \
+	while [ ! -f $(TEST_BUILD)/browser-deps.rc ]; do sleep 1; done; \
+	[ "$$(cat $(TEST_BUILD)/browser-deps.rc)" = 0 ] || { cat $(TEST_BUILD)/browser-deps.log; exit 1; }; \
 	$(CI_ENV) NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
-	  $(PY) -m pytest -q -n 2 --dist loadfile --durations=15; rc=$$?; \
+	  nice -n 19 $(PY) -m pytest -q -n 2 --dist loadfile --durations=15 tests notebooks book tests/browser/test_lab.py; rc=$$?; \
 	while [ ! -f $(TEST_BUILD)/stages.rc ]; do sleep 1; done; cat $(TEST_BUILD)/stages.log; \
 	[ $$rc = 0 ] && [ "$$(cat $(TEST_BUILD)/stages.rc)" = 0 ] || exit 1; \
 	mid=$$(date +%s); \
@@ -130,9 +135,7 @@ test: $(STAMP)
 	echo "make test: stages and pytest $$(( mid - start )) s, book build $$(( $$(date +%s) - mid )) s;" \
 	  "chapters from nbval's cache: $$(grep -c 'Using cached notebook' $(TEST_BUILD)/build.log)," \
 	  "executed again by the build: $$(grep -c 'Executing notebook using' $(TEST_BUILD)/build.log)"
-	@while [ ! -f $(TEST_BUILD)/browser-deps.rc ]; do sleep 1; done; \
-	[ "$$(cat $(TEST_BUILD)/browser-deps.rc)" = 0 ] || { cat $(TEST_BUILD)/browser-deps.log; exit 1; }
-	BOOK_HTML=$(TEST_BUILD)/_build/html $(PY) -m pytest -q tests/browser
+	BOOK_HTML=$(TEST_BUILD)/_build/html $(PY) -m pytest -q tests/browser --ignore=tests/browser/test_lab.py
 
 clean:
 	rm -rf _build .test_build

@@ -22,3 +22,11 @@ __version__ = "0.1.0"
 from . import numerics as _numerics
 
 _numerics.pin()   # before NumPy or PyTorch is loaded by this package (see companion.numerics)
+
+import warnings as _warnings
+
+# joblib's process pool (loky) warns when it replaces a worker that its idle timeout
+# stopped while jobs were queued; the jobs still run, and in a chapter the warning would
+# land in the page as stderr output
+_warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given to the executor",
+                         category=UserWarning)
