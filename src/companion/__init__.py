@@ -19,11 +19,34 @@ and the pipeline's own: ``profiles`` (budgets), ``artifacts`` (hash-keyed cache)
 
 __version__ = "0.1.0"
 
+import os
+
 from . import numerics as _numerics
 
 _numerics.pin()   # before NumPy or PyTorch is loaded by this package (see companion.numerics)
 
 import warnings as _warnings
+
+
+def _niced_session() -> None:
+    """Keep a niced process niced in a session of its own. Linux's autogroups (where
+    enabled) schedule every session as an equal of every other, whatever the nice values
+    in it, and Jupyter starts each kernel in a new session: make book's and make test's
+    low-priority chapters and tests would take half the cores from the stages. The
+    session's autogroup takes the process's nice value (raising it needs no privilege)."""
+    try:
+        niceness = os.nice(0)
+        if niceness > 0:
+            with open("/proc/self/autogroup") as f:          # "/autogroup-42 nice 0"
+                current = int(f.read().split()[-1])
+            if current < niceness:
+                with open("/proc/self/autogroup", "w") as f:
+                    f.write(str(niceness))
+    except (OSError, ValueError, IndexError, AttributeError):   # no autogroups: nice works as is
+        pass
+
+
+_niced_session()
 
 # joblib's process pool (loky) warns when it replaces a worker that its idle timeout
 # stopped while jobs were queued; the jobs still run, and in a chapter the warning would

@@ -291,6 +291,7 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = Non
     jobs = profiles_jobs(jobs)
     trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
     params = {t: {**setup.params(), "trial": t} for t in trials}
+
     def missing() -> list[int]:
         return [t for t in trials if not artifacts.is_valid(artifacts.artifact_path(STAGE, params[t]), params[t])]
 
