@@ -249,6 +249,30 @@ def test_numbers_for_reading():
     assert frame.loc[("stage", "runs"), "full"] == "2, 4" and frame.loc[("stage", "steps"), "full"] == "100,000"
 
 
+def test_a_lone_index_name_goes_into_the_header_corner():
+    from IPython.core.interactiveshell import InteractiveShell
+
+    from companion import tables
+
+    named = pd.DataFrame({"v": [1.0, 2.0]}, index=pd.Index(["a", "b"], name="quantity"))
+    html = tables.corner(named).to_html()
+    assert html.count("<tr") == 3 and "<th>quantity</th>" in html   # one header row, not two
+    assert tables.corner(named).loc["a", "v"] == 1.0 and named.index.name == "quantity"
+    two_names = named.rename_axis(columns="kind")
+    multi = pd.DataFrame({"v": [1]}, index=pd.MultiIndex.from_tuples([("x", "y")], names=["p", "q"]))
+    assert tables.corner(two_names) is two_names and tables.corner(multi) is multi
+    assert "<thead>" in tables.wrapped(named).to_html() and \
+        tables.wrapped(named).to_html().count("<tr") == 3
+    shell = InteractiveShell.instance()
+    try:
+        tables.show_frames_with_corner_names()
+        shown = shell.display_formatter.format(named)[0]["text/html"]
+        assert shown.count("<tr") == 3 and "quantity" in shown
+    finally:
+        shell.display_formatter.formatters["text/html"].pop(pd.DataFrame, None)
+        InteractiveShell.clear_instance()
+
+
 # ---- every public figure function is tested ----------------------------------------------
 
 def _plotting_functions():

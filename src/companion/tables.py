@@ -57,6 +57,33 @@ def sig(df, digits: int = 3):
     return df.map(text) if isinstance(df, pd.DataFrame) else df.map(text).to_frame()
 
 
+def corner(df):
+    """``df`` with a lone row-index name moved into the header's corner cell.
+
+    pandas prints a named index on a header row of its own, empty but for that name; the
+    name of the columns it prints in the corner of the header row instead. Moving a
+    single-level index's name there (when the columns have none) saves the empty row; any
+    other frame is returned as it is."""
+    if isinstance(df, pd.DataFrame) and df.index.nlevels == 1 and df.columns.nlevels == 1 \
+            and df.index.name is not None and df.columns.name is None:
+        return df.rename_axis(index=None, columns=df.index.name)
+    return df
+
+
+def show_frames_with_corner_names() -> None:
+    """In a running IPython kernel, render every DataFrame through :func:`corner` (its
+    HTML only: the frame itself, and its text repr, are unchanged). Called by
+    :func:`companion.plotting.use_style`; outside IPython it does nothing."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return
+    shell = get_ipython()
+    if shell is not None:
+        shell.display_formatter.formatters["text/html"].for_type(
+            pd.DataFrame, lambda df: corner(df)._repr_html_())
+
+
 def wrapped(df, digits: int = 3):
     """``df`` for reading: every cell's full text, wrapped within its column (never cut
     with "..."), headers and row names broken only between words, and floats by
@@ -64,7 +91,7 @@ def wrapped(df, digits: int = 3):
     def text(v):
         return figures(v, digits) if isinstance(v, (float, np.floating)) else v
     th = [("white-space", "normal"), ("overflow-wrap", "normal"), ("text-align", "left")]
-    return (df.style.format(text, na_rep="", escape="html").set_table_attributes('class="dataframe"')
+    return (corner(df).style.format(text, na_rep="", escape="html").set_table_attributes('class="dataframe"')
               .format_index(escape="html", axis=0).format_index(escape="html", axis=1)
               .set_properties(**{"white-space": "normal", "text-align": "left"})
               .set_table_styles([{"selector": "th", "props": th}]))

@@ -25,12 +25,16 @@ COLORS = {
 
 
 def use_style() -> None:
-    """A quiet, readable default for every figure in the book."""
+    """A quiet, readable default for every figure in the book, and (in a kernel) tables
+    whose index name sits in the header's corner (:func:`companion.tables.corner`)."""
     plt.rcParams.update({
         "figure.figsize": (6.4, 3.6), "figure.dpi": 110, "axes.grid": True,
         "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
         "legend.frameon": False, "font.size": 10,
     })
+    from ..tables import show_frames_with_corner_names
+
+    show_frames_with_corner_names()
 
 
 def mean_band(ax: Axes, x: np.ndarray, runs: np.ndarray, *, label: str | None = None,

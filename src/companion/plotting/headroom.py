@@ -110,4 +110,5 @@ def plot_ppo_curves(ax: Axes, curves: Mapping[str, Sequence], levels: Mapping[st
     for j, (name, v) in enumerate((levels or {}).items()):
         ax.axhline(v, color="0.3", lw=1, ls=(":", "--", "-.")[j % 3], label=name)
     ax.set(xlabel="PPO environment steps", ylabel="mixed value", title="What PPO steps buy")
-    ax.legend()
+    # curves and levels fill the panel's width: the legend goes under the axis
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=10)

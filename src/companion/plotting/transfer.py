@@ -52,13 +52,17 @@ def plot_transfer(result: TransferResult, stacked: bool = True):
         for v in result.basis_values:
             ax.axhline(v, alpha=0)
         _reference_lines(ax, result)
+    for ax in (right,) if stacked else (left, right):   # stacked: one shared episode axis
         ax.set_xlabel("episode")
     left.set_ylabel("return $V$")
     right.set_ylabel("mixed value")
     left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
     right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
     left.legend(loc="best", fontsize=10)
-    right.legend(loc="best", fontsize=10)
+    # the output-policy curves climb through the basis policies' dotted lines, so no corner
+    # of this panel is free for certain: its legend sits under the axis, clear of the data
+    right.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16 if stacked else -0.2), ncol=2,
+                 fontsize=10)
     fig.tight_layout()
     return fig
 
