@@ -8,6 +8,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from companion import numerics
 
 KEYS = (*numerics.PINS, "MKL_CBWR")
@@ -38,3 +40,28 @@ def test_a_users_setting_wins_and_shows_in_the_fingerprint():
 def test_the_fingerprint_names_the_libraries():
     fp = numerics.fingerprint()
     assert {"torch", "torch_cpu", "mkl_cbwr", "openblas", "numpy", "machine"} <= set(fp)
+
+
+# ---- the package's other import-time setting: a niced kernel stays niced ----------------
+
+AUTOGROUP = "/proc/self/autogroup"
+NICE_PROBE = ("import os, companion; "
+              "print(os.nice(0), open('/proc/self/autogroup').read().split()[-1])")
+
+
+def _niced_import(new_session: bool) -> tuple[int, int]:
+    out = subprocess.run([sys.executable, "-c", NICE_PROBE], capture_output=True, text=True,
+                         check=True, start_new_session=new_session, preexec_fn=lambda: os.nice(5))
+    niceness, group = out.stdout.split()
+    return int(niceness), int(group)
+
+
+@pytest.mark.skipif(not os.path.exists(AUTOGROUP), reason="this kernel has no autogroups")
+def test_a_niced_session_leader_nices_its_autogroup_and_leaves_a_shared_one_alone():
+    niceness, group = _niced_import(new_session=True)      # as Jupyter starts a kernel
+    assert niceness > 0 and group == niceness
+    with open(AUTOGROUP) as f:
+        ours = int(f.read().split()[-1])
+    assert _niced_import(new_session=False)[1] == ours     # this session's group is untouched
+    with open(AUTOGROUP) as f:
+        assert int(f.read().split()[-1]) == ours

@@ -32,11 +32,15 @@ def _niced_session() -> None:
     """Keep a niced process niced in a session of its own. Linux's autogroups (where
     enabled) schedule every session as an equal of every other, whatever the nice values
     in it, and Jupyter starts each kernel in a new session: make book's and make test's
-    low-priority chapters and tests would take half the cores from the stages. The
-    session's autogroup takes the process's nice value (raising it needs no privilege)."""
+    low-priority chapters and tests would take half the cores from the stages. A niced
+    process that leads its own session (such a kernel) gives the session's autogroup its
+    nice value (raising it needs no privilege). One that shares its session with others
+    (pytest under make, a niced command in a terminal) leaves it alone: raising that
+    autogroup would lower everything in the session, make's stages and the terminal's
+    later commands included."""
     try:
         niceness = os.nice(0)
-        if niceness > 0:
+        if niceness > 0 and os.getsid(0) == os.getpid():
             with open("/proc/self/autogroup") as f:          # "/autogroup-42 nice 0"
                 current = int(f.read().split()[-1])
             if current < niceness:
