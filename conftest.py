@@ -23,6 +23,7 @@ the chapter out of the cache.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
 import time
@@ -193,6 +194,23 @@ class JupytextNotebook(nbval.plugin.IPyNbFile):
             super().teardown()
 
 
+@contextlib.contextmanager
+def cache_lock(cache_dir: str):
+    """One writer of the execution cache at a time. Under pytest-xdist two processes can
+    finish a chapter at once, and jupyter-cache creates its SQLite tables on first use:
+    both would, and the second would fail ("table settings already exists")."""
+    import fcntl
+
+    path = Path(cache_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.parent / f"{path.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
 def store_executed(collector: JupytextNotebook) -> None:
     """Put the chapter that nbval just ran into the book's execution cache, if every
     code cell ran and passed; say why not otherwise."""
@@ -206,16 +224,18 @@ def store_executed(collector: JupytextNotebook) -> None:
         warnings.warn(f"{path.name} not stored for the book build ({reason})", stacklevel=1)
         return
     seconds = time.perf_counter() - out.started
-    cache = get_cache(os.environ[CACHE_VAR])
     nb = out.notebook()
-    record = cache.cache_notebook_bundle(
-        CacheBundleIn(nb, str(path.resolve()), data={"execution_seconds": seconds, "executed_by": "nbval"}),
-        check_validity=False, overwrite=True)
     # myst-nb reads the chapter with its own parser: it must hash to the same record
     from myst_nb.core.read import read_myst_markdown_notebook
 
     as_book_reads = read_myst_markdown_notebook(path.read_text(encoding="utf-8"), add_source_map=True, path=path)
-    if cache.create_hashed_notebook(as_book_reads)[1] != record.hashkey:
+    with cache_lock(os.environ[CACHE_VAR]):
+        cache = get_cache(os.environ[CACHE_VAR])
+        record = cache.cache_notebook_bundle(
+            CacheBundleIn(nb, str(path.resolve()), data={"execution_seconds": seconds, "executed_by": "nbval"}),
+            check_validity=False, overwrite=True)
+        hashed = cache.create_hashed_notebook(as_book_reads)[1]
+    if hashed != record.hashkey:
         warnings.warn(f"{path.name}: myst-nb reads other code cells than jupytext; "
                       "the book build will execute it again", stacklevel=1)
 

@@ -107,3 +107,37 @@ def test_only_passing_chapters_are_stored_and_matched_by_their_code(tmp_path):
         pass
     else:
         raise AssertionError("an edited chapter matched its stale cache record")
+
+
+
+WRITER = """
+import sys
+sys.path.insert(0, {root!r})
+from conftest import cache_lock
+from jupyter_cache import get_cache
+with cache_lock({cache!r}):
+    get_cache({cache!r}).list_cache_records()        # the first use creates the tables
+"""
+
+
+def test_a_second_writer_waits_for_the_cache_lock(tmp_path):
+    """pytest-xdist's two processes can store a chapter at the same moment, and each
+    creates the cache on first use (CI once failed: "table settings already exists").
+    A writer that finds the lock held waits, and writes once it is free."""
+    import time
+
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("book_conftest", ROOT / "conftest.py")
+    plugin = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plugin)       # the repository's conftest (tests/ has its own)
+    cache_lock = plugin.cache_lock
+
+    cache = tmp_path / "cache"
+    code = WRITER.format(root=str(ROOT), cache=str(cache))
+    with cache_lock(str(cache)):
+        writer = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+        time.sleep(5)                     # long enough to import jupyter_cache and write
+        assert writer.poll() is None and not cache.exists()
+    assert writer.wait(timeout=120) == 0, writer.stderr.read()
+    assert cache.exists() and get_cache(str(cache)).list_cache_records() == []
