@@ -23,7 +23,6 @@ the chapter out of the cache.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import os
 import time
@@ -194,21 +193,15 @@ class JupytextNotebook(nbval.plugin.IPyNbFile):
             super().teardown()
 
 
-@contextlib.contextmanager
 def cache_lock(cache_dir: str):
-    """One writer of the execution cache at a time. Under pytest-xdist two processes can
-    finish a chapter at once, and jupyter-cache creates its SQLite tables on first use:
-    both would, and the second would fail ("table settings already exists")."""
-    import fcntl
+    """One writer of the execution cache at a time (a context manager: the artifacts'
+    :func:`~companion.artifacts.file_lock` on ``<cache_dir>.lock``). Under pytest-xdist two
+    processes can finish a chapter at once, and jupyter-cache creates its SQLite tables on
+    first use: both would, and the second would fail ("table settings already exists")."""
+    from companion.artifacts import file_lock
 
     path = Path(cache_dir)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.parent / f"{path.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+    return file_lock(path.parent / f"{path.name}.lock")
 
 
 def store_executed(collector: JupytextNotebook) -> None:

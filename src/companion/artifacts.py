@@ -145,18 +145,24 @@ def held(stage: str, params: Mapping[str, Any]):
     return _lock(artifact_path(stage, params).name)
 
 
-@contextlib.contextmanager
 def _lock(name: str):
-    """Hold the lock ``name`` (an exclusive ``flock`` on ``<root>/.locks/<name>.lock``,
-    released when the process ends, however it ends); without ``fcntl`` (not POSIX) none."""
+    """Hold the build lock ``name``: :func:`file_lock` on ``<root>/.locks/<name>.lock``."""
+    return file_lock(cache_root() / ".locks" / f"{name}.lock")
+
+
+@contextlib.contextmanager
+def file_lock(path: Path):
+    """Hold an exclusive ``flock`` on the file ``path`` (made, with its folder, if
+    missing), released when the block ends or the process does, however it ends; without
+    ``fcntl`` (not POSIX) none. Other processes that ask for it wait."""
     try:
         import fcntl
     except ImportError:   # pragma: no cover
         yield
         return
-    locks = cache_root() / ".locks"
-    locks.mkdir(exist_ok=True)
-    with open(locks / f"{name}.lock", "w") as handle:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield

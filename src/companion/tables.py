@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from . import racing
-from .experts import TRACK_NAMES
+from .experts import TRACK_NAMES, _run_seed
 from .paper import PAPER_TABLE2
 
 
@@ -387,7 +387,7 @@ def ppo_settings_frame(ppo_kwargs: dict, policy_kwargs: dict, gamma: float, n_en
     rows["PPO steps per run, straight / curved"] = " / ".join(_value(x) for x in budget.timesteps)
     rows["PPO runs per expert, straight / curved"] = " / ".join(_value(x) for x in budget.runs)
     rows["PPO seeds, straight / curved"] = " / ".join(
-        ", ".join(str(budget.seed + f + j) for j in range(n)) for f, n in zip(budget.first_run, budget.runs))
+        ", ".join(str(_run_seed(budget, u, j)) for j in range(n)) for u, n in enumerate(budget.runs))
     return pd.DataFrame({"value": rows}).rename_axis(None)
 
 
