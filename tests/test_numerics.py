@@ -3,6 +3,7 @@ setting wins, and the fingerprint reports the paths the process really runs."""
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import subprocess
@@ -45,23 +46,38 @@ def test_the_fingerprint_names_the_libraries():
 # ---- the package's other import-time setting: a niced kernel stays niced ----------------
 
 AUTOGROUP = "/proc/self/autogroup"
+# the file reads "/autogroup-42 nice 0"; it is empty for a process in the kernel's default
+# group, one whose ancestors never started a session (so it is on the CI machine)
 NICE_PROBE = ("import os, companion; "
-              "print(os.nice(0), open('/proc/self/autogroup').read().split()[-1])")
+              "print(os.nice(0), repr(open('/proc/self/autogroup').read()))")
 
 
-def _niced_import(new_session: bool) -> tuple[int, int]:
+def _group_nice(text: str) -> int | None:
+    """The autogroup's nice value, or None for the default group (an empty file)."""
+    return int(text.split()[-1]) if text.strip() else None
+
+
+def _own_group_nice() -> int | None:
+    with open(AUTOGROUP) as f:
+        return _group_nice(f.read())
+
+
+def _niced_import(new_session: bool) -> tuple[int, int | None]:
     out = subprocess.run([sys.executable, "-c", NICE_PROBE], capture_output=True, text=True,
                          check=True, start_new_session=new_session, preexec_fn=lambda: os.nice(5))
-    niceness, group = out.stdout.split()
-    return int(niceness), int(group)
+    niceness, text = out.stdout.strip().split(" ", 1)
+    return int(niceness), _group_nice(ast.literal_eval(text))
+
+
+def test_the_autogroup_reader_knows_the_default_group():
+    assert _group_nice("/autogroup-42 nice 7\n") == 7
+    assert _group_nice("") is None
 
 
 @pytest.mark.skipif(not os.path.exists(AUTOGROUP), reason="this kernel has no autogroups")
 def test_a_niced_session_leader_nices_its_autogroup_and_leaves_a_shared_one_alone():
     niceness, group = _niced_import(new_session=True)      # as Jupyter starts a kernel
-    assert niceness > 0 and group == niceness
-    with open(AUTOGROUP) as f:
-        ours = int(f.read().split()[-1])
+    assert niceness > 0 and group == niceness             # a new session has a group of its own
+    ours = _own_group_nice()                               # None in the default group
     assert _niced_import(new_session=False)[1] == ours     # this session's group is untouched
-    with open(AUTOGROUP) as f:
-        assert int(f.read().split()[-1]) == ours
+    assert _own_group_nice() == ours
