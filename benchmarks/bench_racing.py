@@ -8,7 +8,10 @@ Measures, in one process with uniformly random actions:
    car's pose, one shape query for contacts (the environment detects contacts with a
    query rather than ``Space.step``: the car is kinematic and nothing is integrated) and
    three ray (segment) queries; for reference also the cost of a ``Space.step``;
-3. the ratio of (1) to (2): how much the Python around pymunk costs.
+3. the ratio of (1) to (2): how much the Python around pymunk costs;
+4. the three rays of a step through pymunk's ``Space.segment_query_first`` and through
+   the direct Chipmunk call the environment makes (``ContextRacingEnv._read_sensors``),
+   which reads the same numbers without the wrapper's per-call objects.
 
     .venv/bin/python benchmarks/bench_racing.py [--steps 200000]
 """
@@ -77,6 +80,25 @@ def bare_rate(poses: list) -> tuple[float, float]:
     return len(poses) / dt, n / (CLOCK() - t)
 
 
+def ray_costs(poses: list) -> tuple[float, float]:
+    """Microseconds of a step's three rays: pymunk's public query, then the environment's."""
+    env = racing.ContextRacingEnv()
+    f, spaces, rng = env._filter, env._spaces, racing.RAY_RANGE
+    angles = (racing.RAY_ANGLE, 0.0, -racing.RAY_ANGLE)
+    t = CLOCK()
+    for u, x, y, phi in poses:
+        space = spaces[u]
+        for da in angles:
+            space.segment_query_first((x, y), (x + rng * math.cos(phi + da),
+                                               y + rng * math.sin(phi + da)), 0.0, f)
+    public = (CLOCK() - t) / len(poses)
+    t = CLOCK()
+    for u, x, y, phi in poses:
+        env._space = spaces[u]
+        env._read_sensors(x, y, phi)
+    return 1e6 * public, 1e6 * (CLOCK() - t) / len(poses)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=200_000)
@@ -94,6 +116,9 @@ def main(argv=None) -> int:
     print(f"  (a Space.step, for reference  : {1e6 / space_step:5.1f} us; not used by the step)")
     print(f"  ratio bare class / pymunk work: {bare / raw:.2f}x   (target <= 2x, >= 50,000 steps/s)")
     print(f"  ratio gym.make / pymunk work  : {bare / made:.2f}x")
+    public, direct = ray_costs(poses)
+    print(f"  three rays, Space.segment_query_first: {public:5.1f} us; as the environment casts them:"
+          f" {direct:5.1f} us ({public / direct:.1f}x)")
     return 0
 
 

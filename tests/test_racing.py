@@ -94,6 +94,28 @@ def test_sensor_readings_match_the_geometry():
     assert obs[8] == pytest.approx(racing.WIDTH / 2 / racing.RAY_RANGE, abs=1e-6)
 
 
+def test_the_rays_read_what_pymunks_segment_query_reads():
+    """The sensors call Chipmunk's ray query directly (racing._read_sensors); on poses all
+    over both tracks, hits and misses, every reading equals pymunk's public query's."""
+    env = ContextRacingEnv()
+    rng = np.random.default_rng(0)
+    hits = misses = 0
+    for u in (0, 1):
+        env.reset(seed=0, options={"context": u})
+        space = env._space
+        for x, y, phi in zip(rng.uniform(-25, 25, 2000), rng.uniform(-10, 160, 2000),
+                             rng.uniform(-math.pi, math.pi, 2000)):
+            expected = []
+            for da in (racing.RAY_ANGLE, 0.0, -racing.RAY_ANGLE):
+                end = (x + racing.RAY_RANGE * math.cos(phi + da), y + racing.RAY_RANGE * math.sin(phi + da))
+                hit = space.segment_query_first((x, y), end, 0.0, env._filter)
+                expected.append(1.0 if hit is None else hit.alpha)
+            assert env._read_sensors(x, y, phi) == tuple(expected)
+            hits += sum(r < 1.0 for r in expected)
+            misses += sum(r == 1.0 for r in expected)
+    assert hits > 1000 and misses > 1000   # both branches are compared
+
+
 def test_speed_limits_and_turn_rate():
     env = ContextRacingEnv()
     obs, _ = env.reset(seed=0, options={"context": 0})

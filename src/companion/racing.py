@@ -23,12 +23,15 @@ from __future__ import annotations
 
 import math
 import operator
+import threading
 from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 import pymunk
 from gymnasium import spaces
+from pymunk._chipmunk_cffi import ffi as _ffi
+from pymunk._chipmunk_cffi import lib as _chipmunk
 
 # Every constant, with its meaning and where it comes from, is listed in CONSTANTS below.
 # The car: lengths in track units, times in steps, angles in radians
@@ -163,6 +166,18 @@ def _space(track: Track) -> pymunk.Space:
     return space
 
 
+_HITS = threading.local()
+
+
+def _hit_record():
+    """This thread's Chipmunk segment-query record (cffi releases the GIL during a query)."""
+    try:
+        return _HITS.record
+    except AttributeError:
+        _HITS.record = _ffi.new("cpSegmentQueryInfo *")
+        return _HITS.record
+
+
 class ContextRacingEnv(gym.Env):
     """A car on a straight (U = 0) or a curved (U = 1) track; U is hidden from the policy.
 
@@ -241,12 +256,18 @@ class ContextRacingEnv(gym.Env):
         self._sensors = (1.0, 1.0, 1.0)
 
     def _read_sensors(self, x: float, y: float, phi: float) -> tuple[float, float, float]:
-        query, f = self._space.segment_query_first, self._filter
+        # Each ray is Chipmunk's cpSpaceSegmentQueryFirst called exactly as pymunk's
+        # Space.segment_query_first calls it, minus the wrapper's per-call objects (a hit
+        # record, a Shape lookup, two Vec2d, a SegmentQueryInfo): the same numbers four
+        # times faster, and the rays are a third of a step's time (tests/test_racing.py
+        # compares every reading with segment_query_first's)
+        space, f, hit = self._space._space, self._filter, _hit_record()
         out = []
         for da in (RAY_ANGLE, 0.0, -RAY_ANGLE):
-            hit = query((x, y), (x + RAY_RANGE * math.cos(phi + da),
-                                 y + RAY_RANGE * math.sin(phi + da)), 0.0, f)
-            out.append(1.0 if hit is None else hit.alpha)
+            shape = _chipmunk.cpSpaceSegmentQueryFirst(
+                space, (x, y), (x + RAY_RANGE * math.cos(phi + da), y + RAY_RANGE * math.sin(phi + da)),
+                0.0, f, hit)
+            out.append(1.0 if shape == _ffi.NULL else hit.alpha)
         return tuple(out)
 
     def _observe(self, last_action: int | None) -> np.ndarray:
