@@ -39,6 +39,13 @@ from . import racing
 Act = Callable[[np.ndarray, np.ndarray], Sequence[int]]
 """``act(observations (m, d), episode ids (m,)) -> one action per row``."""
 
+# torch.distributions re-checks its arguments by default: at every SB3 forward pass, that
+# the logits are finite and every action an integer in range. The checks only raise (a
+# NaN would fail the sampling anyway), change no number, and took a sixth of the time of
+# an SB3 PPO run on the racing task here (bitwise the same weights either way); this
+# turns them off for the process that imports the package's rollouts.
+torch.distributions.Distribution.set_default_validate_args(False)
+
 
 def discounted(rewards: Sequence[float], gamma: float) -> float:
     """The return ``V = sum_t gamma^t r_t`` of one episode (the paper's accumulated reward)."""
@@ -110,6 +117,15 @@ def actor_digest(policy: ActorCriticPolicy) -> str:
 
 def sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row of ``probs`` by inverse CDF, one uniform draw of ``rng`` per row."""
+    if probs.shape[0] == 1 and probs.dtype == np.float64:
+        # one live episode (an arm's training step): the same draw, running sums and count
+        # in Python floats, without the array calls that cost more than the arithmetic
+        cdf, total = [], 0.0
+        for p in probs[0].tolist():
+            total += p
+            cdf.append(total)
+        u = rng.random() * total
+        return np.array([min(sum(u > c for c in cdf), len(cdf) - 1)])
     cdf = np.cumsum(probs, axis=1)
     u = rng.random((len(probs), 1)) * cdf[:, -1:]
     return np.minimum((u > cdf).sum(axis=1), probs.shape[1] - 1)
