@@ -109,7 +109,6 @@ def test_only_passing_chapters_are_stored_and_matched_by_their_code(tmp_path):
         raise AssertionError("an edited chapter matched its stale cache record")
 
 
-
 WRITER = """
 import sys
 sys.path.insert(0, {root!r})
@@ -124,9 +123,8 @@ def test_a_second_writer_waits_for_the_cache_lock(tmp_path):
     """pytest-xdist's two processes can store a chapter at the same moment, and each
     creates the cache on first use (CI once failed: "table settings already exists").
     A writer that finds the lock held waits, and writes once it is free."""
-    import time
-
     import importlib.util
+    import time
 
     spec = importlib.util.spec_from_file_location("book_conftest", ROOT / "conftest.py")
     plugin = importlib.util.module_from_spec(spec)
