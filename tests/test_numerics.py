@@ -11,6 +11,7 @@ import sys
 
 import pytest
 
+import companion
 from companion import numerics
 
 KEYS = (*numerics.PINS, "MKL_CBWR")
@@ -46,32 +47,25 @@ def test_the_fingerprint_names_the_libraries():
 # ---- the package's other import-time setting: a niced kernel stays niced ----------------
 
 AUTOGROUP = "/proc/self/autogroup"
-# the file reads "/autogroup-42 nice 0"; it is empty for a process in the kernel's default
-# group, one whose ancestors never started a session (so it is on the CI machine)
 NICE_PROBE = ("import os, companion; "
               "print(os.nice(0), repr(open('/proc/self/autogroup').read()))")
 
 
-def _group_nice(text: str) -> int | None:
-    """The autogroup's nice value, or None for the default group (an empty file)."""
-    return int(text.split()[-1]) if text.strip() else None
-
-
 def _own_group_nice() -> int | None:
     with open(AUTOGROUP) as f:
-        return _group_nice(f.read())
+        return companion._autogroup_nice(f.read())
 
 
 def _niced_import(new_session: bool) -> tuple[int, int | None]:
     out = subprocess.run([sys.executable, "-c", NICE_PROBE], capture_output=True, text=True,
                          check=True, start_new_session=new_session, preexec_fn=lambda: os.nice(5))
     niceness, text = out.stdout.strip().split(" ", 1)
-    return int(niceness), _group_nice(ast.literal_eval(text))
+    return int(niceness), companion._autogroup_nice(ast.literal_eval(text))
 
 
 def test_the_autogroup_reader_knows_the_default_group():
-    assert _group_nice("/autogroup-42 nice 7\n") == 7
-    assert _group_nice("") is None
+    assert companion._autogroup_nice("/autogroup-42 nice 7\n") == 7
+    assert companion._autogroup_nice("") is None
 
 
 @pytest.mark.skipif(not os.path.exists(AUTOGROUP), reason="this kernel has no autogroups")

@@ -28,6 +28,13 @@ _numerics.pin()   # before NumPy or PyTorch is loaded by this package (see compa
 import warnings as _warnings
 
 
+def _autogroup_nice(text: str) -> int | None:
+    """The nice value that ``/proc/<pid>/autogroup`` reads ("/autogroup-42 nice 0"), or
+    None for the kernel's default group, whose file is empty (a process whose ancestors
+    never started a session, as on the CI machine)."""
+    return int(text.split()[-1]) if text.strip() else None
+
+
 def _niced_session() -> None:
     """Keep a niced process niced in a session of its own. Linux's autogroups (where
     enabled) schedule every session as an equal of every other, whatever the nice values
@@ -41,9 +48,9 @@ def _niced_session() -> None:
     try:
         niceness = os.nice(0)
         if niceness > 0 and os.getsid(0) == os.getpid():
-            with open("/proc/self/autogroup") as f:          # "/autogroup-42 nice 0"
-                current = int(f.read().split()[-1])
-            if current < niceness:
+            with open("/proc/self/autogroup") as f:
+                current = _autogroup_nice(f.read())
+            if current is not None and current < niceness:
                 with open("/proc/self/autogroup", "w") as f:
                     f.write(str(niceness))
     except (OSError, ValueError, IndexError, AttributeError):   # no autogroups: nice works as is
