@@ -38,7 +38,7 @@ $(STAMP): environment.lock pyproject.toml
 # also depends on the package, so a changed src/companion or lock re-executes every chapter
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
 # is built (python -m companion all, two processes where the work splits) while the chapters
-# run, up to four at a time, into the build's jupyter-cache (book/_ext/execute_chapters.py):
+# run, up to four at a time, into the build's jupyter-cache (companion.book.chapters):
 # a chapter that needs a stage not yet built waits for it (artifacts' build lock), and the
 # chapters run at the lowest priority (nice), so they fill the cores the stages leave idle
 # without slowing the stages down. The reproduction chapter, which tabulates
@@ -52,15 +52,16 @@ book: $(STAMP)
 	if [ ! -f _build/.src-digest ] || [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
 	  echo "make book: src/companion or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
-	mkdir -p _build; rm -f _build/stages.rc; \
-	( COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
-	  $(PY) -m companion all --profile full; echo $$? > _build/stages.rc ) & \
+	mkdir -p _build; \
+	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
+	  $(PY) -m companion all --profile full & stages=$$!; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
-	  nice -n 19 $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
-	while [ ! -f _build/stages.rc ]; do sleep 1; done; \
-	[ $$rc = 0 ] && [ "$$(cat _build/stages.rc)" = 0 ] || exit 1; \
+	  nice -n 19 $(PY) -m companion.book.chapters --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
+	[ $$rc = 0 ] || kill $$stages 2>/dev/null; \
+	wait $$stages; src=$$?; \
+	[ $$rc = 0 ] && [ $$src = 0 ] || { echo "make book: chapters exit $$rc, stages exit $$src"; exit 1; }; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
-	  $(PY) book/_ext/execute_chapters.py --cache _build/.jupyter_cache --jobs 2 || exit 1; \
+	  $(PY) -m companion.book.chapters --cache _build/.jupyter_cache --jobs 2 || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
@@ -74,7 +75,7 @@ book: $(STAMP)
 pdf: book browser-deps
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build --builder singlehtml .
 	cp _build/singlehtml/book/intro.html _build/singlehtml/companion.html
-	$(PY) book/_ext/print_pdf.py _build/singlehtml/companion.html _build/companion.pdf
+	$(PY) -m companion.book.pdf _build/singlehtml/companion.html _build/companion.pdf
 
 # JupyterLab on the chapters. jupytext's viewer opens a .md chapter as a notebook; autosave is
 # off so that opening or running a chapter never rewrites its .md (save with Ctrl+S to keep an
@@ -115,19 +116,16 @@ TEST_BUILD := .test_build
 CI_ENV   := COMPANION_PROFILE=ci COMPANION_PROGRESS=0 OMP_NUM_THREADS=1
 test: $(STAMP)
 	rm -rf $(TEST_BUILD) && mkdir -p $(TEST_BUILD)
-	@if [ "$$(id -u)" = 0 ] || { command -v chromium && command -v chromedriver; } >/dev/null; then \
-	  ( $(MAKE) --no-print-directory browser-deps > $(TEST_BUILD)/browser-deps.log 2>&1; \
-	    echo $$? > $(TEST_BUILD)/browser-deps.rc ) & \
-	else $(MAKE) --no-print-directory browser-deps && echo 0 > $(TEST_BUILD)/browser-deps.rc; fi
 	@start=$$(date +%s); \
-	( $(CI_ENV) $(PY) -m companion all --profile ci > $(TEST_BUILD)/stages.log 2>&1; \
-	  echo $$? > $(TEST_BUILD)/stages.rc ) & \
-	while [ ! -f $(TEST_BUILD)/browser-deps.rc ]; do sleep 1; done; \
-	[ "$$(cat $(TEST_BUILD)/browser-deps.rc)" = 0 ] || { cat $(TEST_BUILD)/browser-deps.log; exit 1; }; \
+	if [ "$$(id -u)" = 0 ] || { command -v chromium && command -v chromedriver; } >/dev/null; then \
+	  $(MAKE) --no-print-directory browser-deps > $(TEST_BUILD)/browser-deps.log 2>&1 & deps=$$!; \
+	else $(MAKE) --no-print-directory browser-deps || exit 1; deps=; fi; \
+	$(CI_ENV) $(PY) -m companion all --profile ci > $(TEST_BUILD)/stages.log 2>&1 & stages=$$!; \
+	if [ -n "$$deps" ]; then wait $$deps || { cat $(TEST_BUILD)/browser-deps.log; kill $$stages; exit 1; }; fi; \
 	$(CI_ENV) NBVAL_JUPYTER_CACHE=$(TEST_BUILD)/_build/.jupyter_cache \
 	  nice -n 19 $(PY) -m pytest -q -n 2 --dist loadfile --durations=15 tests notebooks book tests/browser/test_lab.py; rc=$$?; \
-	while [ ! -f $(TEST_BUILD)/stages.rc ]; do sleep 1; done; cat $(TEST_BUILD)/stages.log; \
-	[ $$rc = 0 ] && [ "$$(cat $(TEST_BUILD)/stages.rc)" = 0 ] || exit 1; \
+	wait $$stages; src=$$?; cat $(TEST_BUILD)/stages.log; \
+	[ $$rc = 0 ] && [ $$src = 0 ] || { echo "make test: pytest exit $$rc, stages exit $$src"; exit 1; }; \
 	mid=$$(date +%s); \
 	{ $(CI_ENV) $(VENV)/bin/jupyter-book build -W --keep-going --path-output $(TEST_BUILD) . ; \
 	  echo $$? > $(TEST_BUILD)/build.rc; } 2>&1 | tee $(TEST_BUILD)/build.log; \

@@ -195,10 +195,10 @@ class JupytextNotebook(nbval.plugin.IPyNbFile):
 
 def cache_lock(cache_dir: str):
     """One writer of the execution cache at a time (a context manager: the artifacts'
-    :func:`~companion.artifacts.file_lock` on ``<cache_dir>.lock``). Under pytest-xdist two
+    :func:`~companion.pipeline.artifacts.file_lock` on ``<cache_dir>.lock``). Under pytest-xdist two
     processes can finish a chapter at once, and jupyter-cache creates its SQLite tables on
     first use: both would, and the second would fail ("table settings already exists")."""
-    from companion.artifacts import file_lock
+    from companion.pipeline.artifacts import file_lock
 
     path = Path(cache_dir)
     return file_lock(path.parent / f"{path.name}.lock")

@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     os.environ["COMPANION_CACHE"] = args.cache or tempfile.mkdtemp(prefix="bench-pipeline-")
 
-    from companion import basis, experts, table2
+    from companion.racing import basis, experts, table2
 
     stages = {
         "experts": lambda: experts.expert_bundle(args.profile, jobs=args.jobs),

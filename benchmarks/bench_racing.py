@@ -28,7 +28,7 @@ CLOCK = time.process_time
 import gymnasium as gym
 import numpy as np
 
-from companion import racing
+from companion.racing import env as racing
 
 
 def env_rate(env, actions: np.ndarray, seed: int = 0) -> tuple[float, list]:

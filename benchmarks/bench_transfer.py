@@ -30,10 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     os.environ["COMPANION_PROFILE"] = args.profile
 
-    from companion import artifacts, oracle, replay, transfer
-    from companion.profiles import select
+    from companion.pipeline import artifacts
+    from companion.racing import oracle, replay, transfer
+    from companion.pipeline import profiles
 
-    budget = select(transfer.BUDGETS, args.profile)
+    budget = profiles.resolve(args.profile).budget(transfer.BUDGETS)
     t0 = time.perf_counter()
     setup = transfer.racing_setup(args.profile)
     t_upstream = time.perf_counter() - t0
@@ -61,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"profile {args.profile}: {budget.trials} trials x {len(transfer.METHODS)} methods x "
           f"{budget.episodes} episodes, --jobs {args.jobs}")
     print(f"  upstream (experts, basis, Table 2) load/build: {t_upstream:8.1f} s")
-    print(f"  oracle (2 candidates x {select(oracle.BUDGETS, args.profile).steps} PPO steps) load/build: {t_oracle:8.1f} s "
+    print(f"  oracle (2 candidates x {profiles.resolve(args.profile).budget(oracle.BUDGETS).steps} PPO steps) load/build: {t_oracle:8.1f} s "
           f"(its build took {oracle_build:.1f} s; value {oracle_value:.3f})")
     print(f"  start values and return pools:               {t_ref:8.1f} s")
     print(f"  trials:                                      {t_trials:8.1f} s")

@@ -14,14 +14,13 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from companion import drivers, racing
-from companion.rollout import evaluate
+from companion.racing import drivers, env as racing
+from companion.racing.rollout import evaluate
 
 PRESETS = {
     "fast": (8, dict(n_steps=256, batch_size=256, n_epochs=10, learning_rate=3e-4,

@@ -1,7 +1,7 @@
 """Does every ``ci`` assert hold for other draws of the racing pipeline?
 
 Runs the book's chapters under the ``ci`` profile once per pipeline seed s
-(``COMPANION_SEED``, :func:`companion.profiles.pipeline_seed`): each s re-seeds every
+(``COMPANION_SEED``, :func:`companion.pipeline.profiles.pipeline_seed`): each s re-seeds every
 racing stage (the experts' PPO runs, the dataset's contexts and rollouts, clustering and
 cloning, the oracle, the transfer trials), so each s is a new pipeline end to end, built
 in the shared artifact cache under its own keys. A chapter passes when every cell runs,

@@ -4,7 +4,7 @@ Usage::
 
     .venv/bin/python benchmarks/search_finetune.py [--profile full] [--seeds 3] [--jobs 2]
 
-Each scheme of ``companion.search.SCHEMES`` fine-tunes the best basis policy alone
+Each scheme of ``companion.studies.search.SCHEMES`` fine-tunes the best basis policy alone
 (one arm, no bandit) for the profile's E episodes on ``--seeds`` trials whose seeds are
 not the headline trials'; the output policy is evaluated every M episodes on the fixed
 evaluation seeds. Printed: the start value, the final value with its 95% CI, the share
@@ -30,7 +30,8 @@ def main(argv: list[str] | None = None) -> int:
 
     import pandas as pd
 
-    from companion import oracle, search
+    from companion.racing import oracle
+    from companion.studies import search
 
     table, curves = search.finetune_search(args.profile, seeds=args.seeds, jobs=args.jobs)
     _, oracle_value = oracle.load_oracle(args.profile)

@@ -14,7 +14,7 @@ from hypothesis import settings
 settings.register_profile("companion", derandomize=True, deadline=None)
 settings.load_profile("companion")
 
-from companion import experts, table2
+from companion.racing import experts, table2
 from standins import STAND_IN, TINY, TINY_BASIS, TINY_PPO
 
 

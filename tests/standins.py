@@ -15,8 +15,8 @@ import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO
 
-from companion import basis, experts, results, transfer
-from companion.finetune import Finetune
+from companion.racing import basis, experts, results, transfer
+from companion.racing.finetune import Finetune
 
 cloudpickle.register_pickle_by_value(sys.modules[__name__])  # stand-ins travel to workers
 

@@ -1,9 +1,9 @@
-"""Tests of companion.bandit: Example 1's numbers, the model's algebra, sampling, validation."""
+"""Tests of companion.bandit.model: Example 1's numbers, the model's algebra, sampling, validation."""
 
 import numpy as np
 import pytest
 
-from companion.bandit import (BUDGETS, BanditModel, FixedArm, budget, check_theorem1, example1,
+from companion.bandit.model import (BUDGETS, BanditModel, FixedArm, budget, check_theorem1, example1,
                               random_model, run_policy, simulate_regret)
 from companion.ucb import CausalUCB
 

@@ -1,10 +1,8 @@
-"""Basis policies and the Table 2 analogue (companion.basis), on the stand-in environment
+"""Basis policies and the Table 2 analogue (companion.racing.basis), on the stand-in environment
 of test_experts.py and on synthetic trajectories."""
 
 from __future__ import annotations
 
-import ast
-import inspect
 import json
 import shutil
 
@@ -12,8 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from companion import basis, experts, table2
-from companion.experts import ExpertDataset
+from companion.racing import basis, experts, table2
+from companion.racing.experts import ExpertDataset
 from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, _folders
 
 
@@ -91,37 +89,33 @@ def test_behaviour_clone_fits_and_is_seeded():
     assert np.abs(pol.predict_values(o).detach().numpy().ravel() - g).mean() < 0.05
 
 
-def _functions_using(tree: ast.AST, name: str) -> set[str]:
-    found = set()
-    for fn in ast.walk(tree):
-        if isinstance(fn, (ast.FunctionDef, ast.ClassDef)):
-            for node in ast.walk(fn):
-                if (isinstance(node, ast.Name) and node.id == name) or (
-                        isinstance(node, ast.Attribute) and node.attr == name):
-                    found.add(fn.name)
-    return found
+def test_the_learner_never_reads_the_hidden_context(cache, monkeypatch):
+    """The basis stage rebuilt with every way to U closed (the hidden-context file and its
+    loader both raise) succeeds and gives the same clusters and the same policies."""
+    kw = dict(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    before = basis.load_basis("ci", **kw)
+    for folder in _folders(cache, "basis"):
+        shutil.rmtree(cache / folder)
+    real_load = np.load
 
+    def guarded(file, *args, **kwargs):
+        if "hidden" in str(file):
+            raise AssertionError(f"the learner read {file}")
+        return real_load(file, *args, **kwargs)
 
-def _functions_calling(tree: ast.AST, name: str) -> set[str]:
-    found = set()
-    for fn in ast.walk(tree):
-        if isinstance(fn, ast.FunctionDef):
-            for node in ast.walk(fn):
-                if isinstance(node, ast.Call) and name in (getattr(node.func, "id", None),
-                                                            getattr(node.func, "attr", None)):
-                    found.add(fn.name)
-    return found
+    def refuse(*args, **kwargs):
+        raise AssertionError("the learner asked for the hidden contexts")
 
-
-def test_learner_code_never_reads_the_hidden_context():
-    assert _functions_using(ast.parse(inspect.getsource(basis)), "load_hidden_contexts") == set()
-    tree = ast.parse(inspect.getsource(table2))
-    assert _functions_using(tree, "load_hidden_contexts") == {"context_agreement"}
-    assert _functions_calling(tree, "context_agreement") == {"_build_table", "build"}
-    # the pieces that make the basis policies take no context and read no hidden file
-    for fn in (basis.trajectory_features, basis.cluster_trajectories, basis.behaviour_clone, basis._build_basis):
-        src = inspect.getsource(fn)
-        assert "hidden" not in src and "context_agreement" not in src
+    monkeypatch.setattr(np, "load", guarded)
+    monkeypatch.setattr(experts, "load_hidden_contexts", refuse)
+    after = basis.load_basis("ci", **kw)
+    assert _folders(cache, "basis")                                   # it was rebuilt
+    assert np.array_equal(before.labels, after.labels)
+    for a, b in zip([*before.policies, before.direct_imitation], [*after.policies, after.direct_imitation]):
+        assert all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))
+    # and the evaluation that may read U does: Table 2's agreement with the hidden context
+    with pytest.raises(AssertionError, match="hidden"):
+        table2.context_agreement(after.labels, "ci", budget=TINY, env_id=STAND_IN)
 
 
 def test_table_json_schema(cache):

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from companion.bandit import BanditModel, example1
+from companion.bandit.model import BanditModel, example1
 from companion.bounds import (bounds_from_probabilities, causal_bounds, empirical_summary,
                               intersect_bounds, invert_lower_bounds)
 from companion.ucb import pruned_arms

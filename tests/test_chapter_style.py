@@ -3,13 +3,12 @@ content column (at 1280 px) wraps it."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "book" / "_ext"))
+from companion.book import chapters as ex
 
-import execute_chapters as ex  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+
 
 WIDTH = 88
 """characters of code per line; the column holds about 92 before it wraps"""

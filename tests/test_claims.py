@@ -1,4 +1,4 @@
-"""Tests of companion.claims: Holm, the permutation tests, intervals, verdicts, power, reports."""
+"""Tests of companion.stats: Holm, the permutation tests, intervals, verdicts, power, reports."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from companion import claims as C
-from companion.claims import (Claim, adjust, frame, halves, halves_agree, holm, mean_ci,
-                              one_sample_claim, paired_claim, sign_flip, spread_claim, summary,
+from companion import stats as C
+from companion.book.claims import frame, summary
+from companion.stats import (Claim, adjust, halves, halves_agree, holm, mean_ci,
+                              one_sample_claim, paired_claim, sign_flip, spread_claim,
                               swap_test, to_json, trials_needed, verdict, window_share)
 
 

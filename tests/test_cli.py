@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from companion import cli
+from companion.book import cli
 
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},

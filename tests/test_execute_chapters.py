@@ -1,17 +1,16 @@
-"""make book's chapter runner (book/_ext/execute_chapters.py): the order it runs the
+"""make book's chapter runner (companion.book.chapters): the order it runs the
 chapters in, and that what it stores is what the book build looks up."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "book" / "_ext"))
+from companion.book import chapters as ex
 
-import execute_chapters as ex  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+
 
 
 def test_toc_order_follows_the_table_of_contents():

@@ -1,4 +1,4 @@
-"""Experts and the expert dataset (companion.experts), on a tiny stand-in environment.
+"""Experts and the expert dataset (companion.racing.experts), on a tiny stand-in environment.
 
 The stand-in keeps the racing interface (Discrete(5) actions, a Box observation,
 ``reset(options={"context": u})``, ``info["context"]``, ``info["finished"]``) but is
@@ -8,16 +8,16 @@ solved by PPO in a few thousand steps, so these tests run in seconds.
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import sys
 
 import numpy as np
 import pytest
 import torch
 
-from companion import artifacts, experts
-from companion.rollout import simulate
-from companion import racing
+from companion.pipeline import artifacts
+from companion.racing import experts
+from companion.racing.rollout import simulate
+from companion.racing import env as racing
 from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, TINY_PPO, StandIn, _folders
 
 def test_expert_is_the_best_reliable_run(cache):
@@ -97,7 +97,7 @@ def test_damaged_file_is_rebuilt_not_used(cache):
 def test_racing_has_a_version_in_its_id_and_key():
     fp = artifacts.env_fingerprint(racing.ENV_ID)
     assert fp["version"] == racing.ENV_VERSION and racing.ENV_ID.endswith(f"-v{racing.ENV_VERSION}")
-    assert "companion.racing" in fp["code"]
+    assert "companion.racing.env" in fp["code"]
 
 
 def test_environment_change_changes_the_key(monkeypatch):

@@ -1,11 +1,11 @@
-"""Unit tests of the kernel-free slider figures (companion.plotting.interactive)."""
+"""Unit tests of the kernel-free slider figures (companion.book.plotting.interactive)."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from companion.bandit import example1
-from companion.plotting.interactive import (bounds_explorer, regret_explorer, sensitivity_explorer,
+from companion.bandit.model import example1
+from companion.book.plotting.interactive import (bounds_explorer, regret_explorer, sensitivity_explorer,
                                             show, slider_figure)
 
 

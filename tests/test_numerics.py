@@ -11,11 +11,10 @@ import sys
 
 import pytest
 
-import companion
-from companion import numerics
+from companion.pipeline import numerics, priority
 
 KEYS = (*numerics.PINS, "MKL_CBWR")
-PROBE = ("import json, companion, torch; from companion import numerics; "
+PROBE = ("import json, companion, torch; from companion.pipeline import numerics; "
          "print(json.dumps({'env': {k: __import__('os').environ.get(k) for k in (*numerics.PINS, 'MKL_CBWR')}, "
          "'fp': numerics.fingerprint()}))")
 
@@ -53,19 +52,19 @@ NICE_PROBE = ("import os, companion; "
 
 def _own_group_nice() -> int | None:
     with open(AUTOGROUP) as f:
-        return companion._autogroup_nice(f.read())
+        return priority.autogroup_nice(f.read())
 
 
 def _niced_import(new_session: bool) -> tuple[int, int | None]:
     out = subprocess.run([sys.executable, "-c", NICE_PROBE], capture_output=True, text=True,
                          check=True, start_new_session=new_session, preexec_fn=lambda: os.nice(5))
     niceness, text = out.stdout.strip().split(" ", 1)
-    return int(niceness), companion._autogroup_nice(ast.literal_eval(text))
+    return int(niceness), priority.autogroup_nice(ast.literal_eval(text))
 
 
 def test_the_autogroup_reader_knows_the_default_group():
-    assert companion._autogroup_nice("/autogroup-42 nice 7\n") == 7
-    assert companion._autogroup_nice("") is None
+    assert priority.autogroup_nice("/autogroup-42 nice 7\n") == 7
+    assert priority.autogroup_nice("") is None
 
 
 @pytest.mark.skipif(not os.path.exists(AUTOGROUP), reason="this kernel has no autogroups")

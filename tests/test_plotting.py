@@ -1,4 +1,4 @@
-"""Smoke tests of the book's figures (``companion.plotting`` and its modules).
+"""Smoke tests of the book's figures (``companion.book.plotting`` and its modules).
 
 Each public figure function draws on small synthetic inputs, without error, and leaves
 artists on its axes. The figures of ``plotting.racing`` (``draw_track``, ``film``),
@@ -24,11 +24,11 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 import torch  # noqa: E402
 
-import companion.plotting as plotting  # noqa: E402
-from companion.bandit import example1, run_policy  # noqa: E402
-from companion.plotting import basis as pbasis  # noqa: E402
-from companion.plotting import racing as pracing  # noqa: E402
-from companion.plotting import transfer as ptransfer  # noqa: E402
+import companion.book.plotting as plotting  # noqa: E402
+from companion.bandit.model import example1, run_policy  # noqa: E402
+from companion.book.plotting import basis as pbasis  # noqa: E402
+from companion.book.plotting import racing as pracing  # noqa: E402
+from companion.book.plotting import transfer as ptransfer  # noqa: E402
 from companion.ucb import CausalUCB  # noqa: E402
 from standins import synthetic_result  # noqa: E402
 
@@ -40,18 +40,27 @@ def artists(ax) -> int:
     return len(ax.lines) + len(ax.collections) + len(ax.patches) + len(ax.images) + len(ax.texts)
 
 
+READABLE_PT = 8.0
+"""the smallest text a figure may show: the book's figures are printed at about their size"""
+
+
 @pytest.fixture(autouse=True)
 def _close_figures():
-    yield
-    plt.close("all")
-
-
-# ---- companion.plotting: style, bands, graphs, the bandit chapters -----------------------
-
-def test_use_style_sets_a_readable_font():
+    """After each test, every figure it drew is read for text too small to read (a tick
+    label, a legend entry or an annotation that a figure function shrank), then closed."""
     plotting.use_style()
-    assert plt.rcParams["font.size"] >= 10
+    yield
+    small = []
+    for num in plt.get_fignums():
+        fig = plt.figure(num)
+        for text in fig.findobj(matplotlib.text.Text):
+            if text.get_visible() and text.get_text().strip() and text.get_fontsize() < READABLE_PT:
+                small.append(f"{text.get_text()[:30]!r} at {text.get_fontsize():.1f} pt")
+    plt.close("all")
+    assert not small, "text too small to read: " + "; ".join(small[:10])
 
+
+# ---- companion.book.plotting: style, bands, graphs, the bandit chapters -----------------------
 
 def test_mean_band_returns_the_mean_and_checks_shapes():
     fig, ax = plt.subplots()
@@ -117,7 +126,7 @@ def test_plot_cap_trace_draws_the_capped_index_under_the_cap():
     assert ax.get_legend() is not None and ax.get_xscale() == "log"
 
 
-# ---- companion.plotting.basis ------------------------------------------------------------
+# ---- companion.book.plotting.basis ------------------------------------------------------------
 
 def _clustering():
     rng = np.random.default_rng(1)
@@ -156,7 +165,7 @@ def test_plot_table2():
     assert -1.0 < lo < -0.12 and 0.48 < hi < 0.6 and ax.get_legend() is None   # the lower bounds run off it
 
 
-# ---- companion.plotting.racing -----------------------------------------------------------
+# ---- companion.book.plotting.racing -----------------------------------------------------------
 
 class _Uniform:
     """A stand-in SB3 policy: the uniform distribution over the five actions."""
@@ -183,7 +192,7 @@ def test_draw_driven_has_a_legend_on_each_track():
     assert all(artists(ax) > 0 and ax.get_legend() is not None for ax in axes)
 
 
-# ---- companion.plotting.transfer ---------------------------------------------------------
+# ---- companion.book.plotting.transfer ---------------------------------------------------------
 
 def test_plot_transfer_and_plot_arm_choice():
     result = synthetic_result()
@@ -191,6 +200,13 @@ def test_plot_transfer_and_plot_arm_choice():
         fig = ptransfer.plot_transfer(result, stacked=stacked)
         assert len(fig.axes) == 2 and all(ax.get_legend() is not None for ax in fig.axes)
         assert (fig.get_figwidth() <= 7) == stacked   # stacked: the width of the book's column
+        # the output-policy panel draws each method's mean evaluation curve, in its colour and name
+        right = fig.axes[1]
+        for m in ptransfer.METHODS:
+            (line,) = [ln for ln in right.lines if ln.get_label() == ptransfer.LABELS[m]]
+            assert np.allclose(line.get_xdata(), result.eval_at)
+            assert np.allclose(line.get_ydata(), result.runs[m]["evals"].mean(axis=0))
+            assert line.get_color() == ptransfer.COLORS[m]
     fig = ptransfer.plot_arm_choice(result)
     assert artists(fig.axes[0]) > 0 and fig.axes[0].get_ylim()[1] <= 1.1
 
@@ -227,10 +243,10 @@ def test_plot_deferred():
     assert len(fig.axes) == 2 and all(ax.get_legend() is not None and artists(ax) > 0 for ax in fig.axes)
 
 
-# ---- companion.tables: numbers for reading ---------------------------------------------
+# ---- companion.book.tables: numbers for reading ---------------------------------------------
 
 def test_numbers_for_reading():
-    from companion import tables
+    from companion.book import tables
 
     assert [tables.figures(v) for v in (1874.3, 6.5, -0.6999999999999993, 0.01123, 10.0, 0.0)] == \
         ["1,870", "6.5", "-0.7", "0.0112", "10", "0"]
@@ -252,7 +268,7 @@ def test_numbers_for_reading():
 def test_a_lone_index_name_goes_into_the_header_corner():
     from IPython.core.interactiveshell import InteractiveShell
 
-    from companion import tables
+    from companion.book import tables
 
     named = pd.DataFrame({"v": [1.0, 2.0]}, index=pd.Index(["a", "b"], name="quantity"))
     html = tables.corner(named).to_html()
@@ -277,7 +293,7 @@ def test_a_lone_index_name_goes_into_the_header_corner():
 
 def _plotting_functions():
     modules = [plotting] + [importlib.import_module(m.name)
-                            for m in pkgutil.iter_modules(plotting.__path__, "companion.plotting.")]
+                            for m in pkgutil.iter_modules(plotting.__path__, "companion.book.plotting.")]
     for module in modules:
         for name, fn in inspect.getmembers(module, inspect.isfunction):
             if not name.startswith("_") and fn.__module__ == module.__name__:
@@ -295,7 +311,7 @@ def test_every_figure_function_has_a_test():
 def test_range_frame_returns_the_table_for_reading():
     import pandas as pd
 
-    from companion import tables
+    from companion.book import tables
 
     frame = pd.DataFrame({"V_l": [-7.947436, 0.0], "bounds hold": [True, False]}, index=["data", "rewards"])
     out = tables.range_frame(frame)

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from companion import artifacts, profiles
+from companion.pipeline import artifacts, profiles
 
 
 def test_profile_from_environment(monkeypatch):
@@ -10,7 +10,14 @@ def test_profile_from_environment(monkeypatch):
     assert profiles.current() == "ci"
     monkeypatch.delenv("COMPANION_PROFILE")
     assert profiles.current() == "full"
-    assert profiles.select({"ci": 1, "full": 2}, "ci") == 1
+    assert profiles.resolve("ci").budget({"ci": 1, "full": 2}) == 1
+    monkeypatch.setenv("COMPANION_SEED", "4")
+    assert profiles.resolve() == profiles.Config("full", 4)      # read once, from the environment
+    config = profiles.resolve("ci")
+    monkeypatch.setenv("COMPANION_SEED", "5")
+    assert profiles.resolve(config) is config                    # a resolved config is passed on as it is
+    with pytest.raises(ValueError, match="contradicts"):
+        profiles.resolve(config, seed=7)
 
 
 def test_bad_profile_is_named(monkeypatch):
@@ -18,7 +25,11 @@ def test_bad_profile_is_named(monkeypatch):
     with pytest.raises(ValueError, match="'huge'"):
         profiles.current()
     with pytest.raises(ValueError, match="full"):
-        profiles.select({"ci": 1}, "ci")
+        profiles.resolve("ci").budget({"ci": 1})
+    with pytest.raises(ValueError, match="'huge'"):
+        profiles.Config("huge")
+    with pytest.raises(ValueError, match="1000"):
+        profiles.Config("ci", 1000)
 
 
 @pytest.fixture
@@ -75,7 +86,7 @@ def test_failed_build_leaves_nothing(cache):
 BUILD_ONCE = """
 import json, sys, time
 from pathlib import Path
-from companion import artifacts
+from companion.pipeline import artifacts
 
 def build(folder):
     with open(sys.argv[1], "a") as log:
@@ -99,7 +110,7 @@ def test_two_processes_that_need_one_artifact_build_it_once(cache, tmp_path):
 
 
 def test_cli_lists_stages(capsys):
-    from companion.cli import build_parser
+    from companion.book.cli import build_parser
 
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--help"])
@@ -125,7 +136,7 @@ def test_cache_records_compute_time_measured_elsewhere(cache):
 
 
 def test_jobs_default_and_bad_values(monkeypatch):
-    from companion import profiles
+    from companion.pipeline import profiles
 
     monkeypatch.delenv(profiles.JOBS_VAR, raising=False)
     assert 1 <= profiles.jobs() <= 2 and profiles.jobs(3) == 3
@@ -155,7 +166,7 @@ def test_build_time_excludes_upstream_builds(cache):
 
 
 def test_progress_switch(monkeypatch):
-    from companion.display import show_progress
+    from companion.pipeline.display import show_progress
 
     monkeypatch.delenv("COMPANION_PROGRESS", raising=False)
     assert show_progress() is True            # a terminal or a live kernel: bars
@@ -164,7 +175,7 @@ def test_progress_switch(monkeypatch):
     assert show_progress(True) is True        # an explicit flag wins
 
 
-ENTRY_POINTS = ("companion.results.run_experiment", "companion.search.finetune_search")
+ENTRY_POINTS = ("companion.racing.results.run_experiment", "companion.studies.search.finetune_search")
 """what chapters call to run the racing experiment: they resolve the switch"""
 
 
@@ -184,7 +195,7 @@ def test_no_stage_draws_bars_by_default_below_the_entry_points():
     from the chapters only through an entry point (or with progress passed)."""
     import inspect
 
-    from companion import oracle, transfer
+    from companion.racing import oracle, transfer
 
     for fn in (oracle.load_oracle, transfer.run_trials):
         assert inspect.signature(fn).parameters["progress"].default is True
@@ -198,18 +209,22 @@ def test_no_stage_draws_bars_by_default_below_the_entry_points():
 
 
 def test_pipeline_seed_moves_every_seeded_budget(monkeypatch):
-    from companion import basis, experts, oracle, transfer
+    from companion.racing import basis, experts, oracle, transfer
 
     monkeypatch.delenv(profiles.SEED_VAR, raising=False)
-    base = (profiles.select(experts.BUDGETS, "ci").seed, profiles.select(basis.BUDGETS, "ci").seed)
+    book = profiles.resolve("ci")
+    base = (book.budget(experts.BUDGETS).seed, book.budget(basis.BUDGETS).seed)
     assert base == (experts.BUDGETS["ci"].seed, basis.BUDGETS["ci"].seed)   # s = 0: the book's seeds
     monkeypatch.setenv(profiles.SEED_VAR, "3")
-    moved = (profiles.select(experts.BUDGETS, "ci").seed, profiles.select(basis.BUDGETS, "ci").seed)
+    s3 = profiles.resolve("ci")
+    moved = (s3.budget(experts.BUDGETS).seed, s3.budget(basis.BUDGETS).seed)
     assert moved == tuple(b + 3 * profiles.SEED_STRIDE for b in base)
-    assert profiles.select(oracle.BUDGETS, "ci") == oracle.BUDGETS["ci"]    # no seed field: unchanged
-    assert oracle.oracle_params("ci")["seed"] == oracle.SEED + 3 * profiles.SEED_STRIDE
+    assert s3.budget(oracle.BUDGETS) == oracle.BUDGETS["ci"]    # no seed field: unchanged
+    assert oracle.oracle_params(s3)["seed"] == oracle.SEED + 3 * profiles.SEED_STRIDE
+    monkeypatch.delenv(profiles.SEED_VAR)
+    assert oracle.oracle_params(s3)["seed"] == oracle.SEED + 3 * profiles.SEED_STRIDE   # the config decides, not the environment
     # the trials' schedule follows the setup's seed: another pipeline seed, other episodes
-    assert transfer.schedule(0, 20, (0.7, 0.3), transfer.SEED) != transfer.schedule(0, 20, (0.7, 0.3), profiles.offset(transfer.SEED))
+    assert transfer.schedule(0, 20, (0.7, 0.3), transfer.SEED) != transfer.schedule(0, 20, (0.7, 0.3), s3.offset(transfer.SEED))
 
 
 @pytest.mark.parametrize("raw", ["x", "-1", "1000", "2.5"])

@@ -1,4 +1,4 @@
-"""Tests of the racing environment (companion.racing; paper Sec. 4)."""
+"""Tests of the racing environment (companion.racing.env; paper Sec. 4)."""
 
 import math
 
@@ -12,10 +12,10 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 
-from companion import drivers, racing  # noqa: E402  (racing registers the environment)
-from companion.plotting.racing import draw_track, film  # noqa: E402
-from companion.racing import ENV_ID, ContextRacingEnv  # noqa: E402
-from companion.rollout import discounted, evaluate, rollout  # noqa: E402
+from companion.racing import drivers, env as racing
+from companion.book.plotting.racing import draw_track, film  # noqa: E402
+from companion.racing.env import ENV_ID, ContextRacingEnv  # noqa: E402
+from companion.racing.rollout import discounted, evaluate, rollout  # noqa: E402
 
 
 def test_registered_and_passes_gymnasium_checker():

@@ -8,8 +8,10 @@ import json
 import numpy as np
 import pytest
 
-from companion import errata, reference, replay, tables
-from companion.bandit import example1
+from companion.studies import errata
+from companion.book import reference, tables
+from companion.racing import replay
+from companion.bandit.model import example1
 from standins import stand_in_setup, synthetic_result
 
 

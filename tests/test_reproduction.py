@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from companion import paper, reproduction, table2
+from companion import paper
+from companion.book import reproduction
+from companion.racing import table2
 from standins import synthetic_result
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from companion import racing, rollout
+from companion.racing import env as racing, rollout
 
 
 def _array_sample(probs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -47,5 +47,5 @@ def _ppo_weights(validate: bool) -> torch.Tensor:
 
 
 def test_the_package_turns_the_distribution_checks_off_and_that_changes_no_weight():
-    assert torch.distributions.Distribution._validate_args is False   # set by companion.rollout
+    assert torch.distributions.Distribution._validate_args is False   # set by companion.racing.rollout
     assert torch.equal(_ppo_weights(validate=True), _ppo_weights(validate=False))

@@ -1,4 +1,4 @@
-"""Tests of companion.study (the bandit map) and its figures."""
+"""Tests of companion.studies.study (the bandit map) and its figures."""
 
 import json
 
@@ -9,9 +9,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from companion import intersect, study, studymap
+from companion.book import cli
+from companion.studies import intersect, study, studymap
 from companion.bounds import intersect_bounds
-from companion.study import Cell, StudyBudget, simulate
+from companion.studies.study import Cell, StudyBudget, simulate
 from companion.ucb import CausalUCB, cap_binds_until
 
 TINY = StudyBudget(seeds=6, horizon=300, records=200, n_records=(20, 200), boot=100)
@@ -62,8 +63,8 @@ def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
     """The errata chapter's readings of Algorithm 1 (f(i) = 1/i, line 7 as printed) run
     through batch.simulate: the same arms and final means as CausalUCB, and errata's
     regret curves are bandit.simulate_regret's."""
-    from companion import errata
-    from companion.bandit import simulate_regret
+    from companion.studies import errata
+    from companion.bandit.model import simulate_regret
     from companion.ucb import inverse_explore, log_explore
 
     f = {"log": log_explore, "inverse": inverse_explore}[explore]
@@ -173,7 +174,7 @@ FACTORS = ("p_context", "accuracy", "n_records", "scale", "tie", "bound", "gap",
 def test_json_schema(tiny_map, tmp_path, monkeypatch):
     monkeypatch.setitem(study.BUDGETS, "ci", TINY)
     path = tmp_path / "study.json"
-    assert studymap.main(["--profile", "ci", "--json", str(path)]) == 0
+    assert cli.main(["study", "--bandit-only", "--profile", "ci", "--json", str(path)]) == 0
     doc = json.loads(path.read_text())
     assert set(doc) == {"bandit", "racing"} and doc["racing"] == []
     assert len(doc["bandit"]) == len(tiny_map["bandit"]) + len(tiny_map["intersected"])
@@ -210,7 +211,7 @@ def test_tie_scale_rows_are_read_from_the_map_and_equal_the_computed_ones(tiny_m
 
 
 def test_map_figure_smoke(tiny_map):
-    from companion.plotting.study import map_figure
+    from companion.book.plotting.study import map_figure
 
     fig = map_figure(tiny_map["bandit"], study.PANELS)
     assert len(fig.axes) == 2 * len(study.PANELS)  # each panel with its colour bar
@@ -220,7 +221,7 @@ def test_map_figure_smoke(tiny_map):
 
 
 def test_map_panel_rejects_unknown_factor(tiny_map):
-    from companion.plotting.study import plot_map_panel
+    from companion.book.plotting.study import plot_map_panel
 
     fig, ax = plt.subplots()
     with pytest.raises(ValueError, match="factor 'colour'"):
@@ -229,7 +230,7 @@ def test_map_panel_rejects_unknown_factor(tiny_map):
 
 
 def test_intersected_figure_smoke(tiny_map):
-    from companion.plotting.study import plot_intersected
+    from companion.book.plotting.study import plot_intersected
 
     fig, ax = plt.subplots()
     plot_intersected(ax, tiny_map["intersected"])

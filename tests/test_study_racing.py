@@ -1,5 +1,5 @@
-"""Tests of the racing half of chapter 08: companion.racemap (the map over P(U = 0)),
-companion.headroom (the references), the drivers that read the track, and their figures."""
+"""Tests of the racing half of chapter 08: companion.studies.racemap (the map over P(U = 0)),
+companion.studies.headroom (the references), the drivers that read the track, and their figures."""
 
 import json
 import math
@@ -9,14 +9,20 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import pytest
 
-from companion import basis, drivers, experts, headroom, profiles, racemap, racing, study, studymap
-from companion.plotting import headroom as fig
-from companion.rollout import evaluate
+from companion.racing import basis, drivers, experts, env as racing
+from companion import stats
+from companion.racing import ceiling
+from companion.book import tables
+from companion.studies import headroom, racemap, readout, studymap
+from companion.pipeline import profiles
+from companion.book.plotting import headroom as fig
+from companion.racing.rollout import evaluate
 from standins import stand_in_setup
 
-EB, BB = profiles.select(experts.BUDGETS, "ci"), profiles.select(basis.BUDGETS, "ci")
+EB, BB = profiles.resolve("ci").budget(experts.BUDGETS), profiles.resolve("ci").budget(basis.BUDGETS)
 
 
 # ---------------------------------------------------------------- keys
@@ -41,7 +47,8 @@ def test_environment_factory_is_picklable_and_keyed_by_p():
     assert make().unwrapped.p_straight == 0.6
     a = stand_in_setup(make_env=racemap.RacingAt(0.6)).params()["make_env"]
     b = stand_in_setup(make_env=racemap.RacingAt(0.8)).params()["make_env"]
-    assert a != b and "0.6" in a          # the repr (no memory address) keys the trial
+    assert a != b and "0.6" in a["name"]  # the repr (no memory address) keys the trial, with its code
+    assert "companion.studies.racemap" in a["code"]
 
 
 def test_bad_map_budget_is_named():
@@ -86,12 +93,26 @@ def _cells():
              "episodes": 60, "replay_best_arm": 1, **table} for p in (0.5, 0.7) for m in racemap.MEASURES]
 
 
-def test_json_schema():
-    doc = json.loads(json.dumps(studymap.to_json({"bandit": []}, racing=_cells())))
-    assert set(doc) == {"bandit", "racing"}
-    for cell in doc["racing"]:
-        assert {"p_context", "estimate", "lo", "hi", "n", "measure", *racemap.TABLE_FIELDS} <= set(cell)
-        assert cell["lo"] <= cell["estimate"] <= cell["hi"] or math.isclose(cell["lo"], cell["hi"])
+def test_the_racing_map_sets_each_replay_beside_its_table(monkeypatch):
+    """racing_map's own assembly, on made-up stages: per P(U = 0) and measure the mean and
+    t interval of the replay's paired differences, beside that P(U)'s Table 2 fields."""
+    rng = np.random.default_rng(1)
+    diffs = {p: {"share_diff": rng.normal(-p, 0.1, 12), "regret_diff": rng.normal(p, 0.1, 12)} for p in (0.5, 0.7)}
+    table = {f: 0 for f in racemap.TABLE_FIELDS}
+    monkeypatch.setattr(racemap, "expert_values", lambda config: None)
+    monkeypatch.setattr(racemap.artifacts, "prebuild", lambda calls, jobs: None)
+    monkeypatch.setattr(racemap, "table_at", lambda p, config: {**table, "h": p})
+    monkeypatch.setattr(racemap, "replay_at", lambda p, config: {**diffs[p], "trials": 12, "episodes": 60,
+                                                                  "best_arm": 1})
+    cells = racemap.racing_map("ci", p_grid=(0.5, 0.7))
+    assert [(c["p_context"], c["measure"]) for c in cells] == [(p, m) for p in (0.5, 0.7) for m in racemap.MEASURES]
+    for c in cells:
+        key = racemap.MEASURES[c["measure"]][0]
+        m, lo, hi = stats.mean_ci(diffs[c["p_context"]][key])
+        assert (c["estimate"], c["lo"], c["hi"], c["n"]) == (pytest.approx(m), pytest.approx(lo), pytest.approx(hi), 12)
+        assert c["h"] == c["p_context"] and set(racemap.TABLE_FIELDS) <= set(c)
+    doc = json.loads(json.dumps(studymap.to_json({"bandit": []}, racing=cells)))
+    assert doc["racing"] == json.loads(json.dumps(cells)) and doc["bandit"] == []
 
 
 # ---------------------------------------------------------------- drivers
@@ -102,9 +123,9 @@ def test_memory_driver_finishes_both_tracks(u):
 
 
 def test_memory_beats_memoryless():
-    memory = headroom.driver_returns(lambda: drivers.memory_driver(v_start=1.0, d_switch=16.0), 6, 500)
-    memoryless = headroom.driver_returns(lambda: drivers.wall_follower(1.0, 0.08), 6, 500)
-    assert headroom.P @ memory.mean(axis=1) > headroom.P @ memoryless.mean(axis=1) + 0.05
+    memory = ceiling.driver_returns(lambda: drivers.memory_driver(v_start=1.0, d_switch=16.0), 6, 500)
+    memoryless = ceiling.driver_returns(lambda: drivers.wall_follower(1.0, 0.08), 6, 500)
+    assert ceiling.P @ memory.mean(axis=1) > ceiling.P @ memoryless.mean(axis=1) + 0.05
     assert memory[0].mean() > memoryless[0].mean() + 0.1   # it sprints on the straight track
 
 
@@ -121,33 +142,33 @@ def test_bad_driver_settings_are_named():
     with pytest.raises(ValueError, match="v_start"):
         drivers.MemoryDriver(v_start=3.0)
     with pytest.raises(ValueError, match="driver='fast'"):
-        headroom.make_driver("fast", {})
+        ceiling.make_driver("fast", {})
     with pytest.raises(ValueError, match="which="):
-        headroom.ppo_reference("bogus")
+        ceiling.ppo_reference("bogus")
     with pytest.raises(ValueError, match="n_per_context"):
-        headroom.driver_returns(drivers.curve_driver, 0, 0)
+        ceiling.driver_returns(drivers.curve_driver, 0, 0)
 
 
 # ---------------------------------------------------------------- headroom arithmetic
 def test_mixed_value_and_interval():
     r = np.array([[1.0, 3.0, 2.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
-    m = headroom.mixed(r, (0.5, 0.5))
+    m = stats.stratified_mean(r, (0.5, 0.5))
     assert m["value"] == pytest.approx(1.0) and m["lo"] < 1.0 < m["hi"] and m["n"] == 4
     with pytest.raises(ValueError, match="shape"):
-        headroom.mixed(np.zeros((3, 4)))
+        stats.stratified_mean(np.zeros((3, 4)), (0.5, 0.5))
 
 
 def test_reference_line_gap_and_steps():
     refs = {"a": {"value": 0.2}, "b": {"value": 0.35}, "h, eq. (4)": {"value": 0.42},
             "expert, sees U": {"value": 0.45}}
-    assert headroom.reference_line(refs) == ("b", 0.35)
+    assert ceiling.reference_line(refs) == ("b", 0.35)
     assert np.allclose(headroom.gap_closed([0.2, 0.275], 0.2, 0.35), [0.0, 0.5])
     with pytest.raises(ValueError, match="above the best basis"):
         headroom.gap_closed([0.1], 0.3, 0.2)
     assert headroom.steps_to([(0, 0.1), (10, 0.2), (20, 0.3)], 0.25) == 20
     assert headroom.steps_to([(0, 0.1)], 0.25) == math.inf
     with pytest.raises(ValueError, match="HeadroomBudget.ppo_steps"):
-        headroom.HeadroomBudget(1, 1, 0, 1)
+        ceiling.HeadroomBudget(1, 1, 0, 1)
 
 
 # ---------------------------------------------------------------- figures
@@ -169,3 +190,54 @@ def test_figures_draw_and_name_bad_input():
     with pytest.raises(ValueError, match="rows \\(steps, value\\)"):
         fig.plot_ppo_curves(plt.gca(), {"x": [1, 2, 3]})
     plt.close("all")
+
+
+# ---------------------------------------------------------------- chapter 08's readout
+def _one(trap, estimates, lo, hi, greedy=0, best=1):
+    ps = (0.5, 0.6, 0.7, 0.8, 0.9)
+    return pd.DataFrame({"trap": trap, "estimate": estimates, "lo": lo, "hi": hi,
+                         "greedy_arm": greedy, "best_arm": best}, index=pd.Index(ps, name="p_context"))
+
+
+def test_the_trap_crossing_is_where_the_two_clones_lines_meet():
+    # clone 0 (the data's favourite): 0.5 on the straight track, -1.1 on the curved; clone 1:
+    # 0.1 on both. 0.5 p - 1.1 (1 - p) meets 0.1 at p* = 0.75: below it the trap holds
+    by_u = np.array([[0.5, -1.1], [0.1, 0.1]])
+    out = readout.trap_crossing(_one([True, True, True, False, False], 0, 0, 0), by_u)
+    assert out["p_star"] == pytest.approx(0.75)
+    assert out["trap_ps"] == [0.5, 0.6, 0.7] and out["no_trap_ps"] == [0.8, 0.9]
+    assert out["far_ok"] and out["near_ok"]
+    near = readout.trap_crossing(_one([True, True, True, True, False], 0, 0, 0), by_u)   # 0.8: near p*
+    assert near["far_ok"] and not near["near_ok"]
+    far = readout.trap_crossing(_one([False, True, True, False, False], 0, 0, 0), by_u)  # 0.5: far from it
+    assert not far["far_ok"]
+
+
+def test_clear_effects_read_the_intervals():
+    one = _one([True, True, True, False, False], [-0.2, -0.1, 0.0, 0.1, 0.05],
+               [-0.3, -0.2, -0.1, 0.02, -0.01], [-0.1, 0.01, 0.1, 0.2, 0.1])
+    out = readout.clear_effects(one)
+    assert out["gain_ps"] == [0.5] and out["loss_ps"] == [0.8] and out["gains_at_trap"]
+    assert not readout.clear_effects(one.assign(trap=False))["gains_at_trap"]
+
+
+def test_online_runs_beside_the_frozen_replay():
+    one = _one([True] * 5, [-0.1] * 5, [-0.2] * 5, [0.0] * 5)
+    online = {0.5: {"share_diff": np.array([-0.1, -0.2, -0.15]), "trials": 3},
+              0.9: {"share_diff": np.array([0.3, 0.4, 0.35]), "trials": 3}}
+    both = readout.online_vs_frozen(online, one)
+    assert both.loc[0.5, "same sign"] and not both.loc[0.9, "same sign"]
+    assert both.loc[0.5, "contains"] and not both.loc[0.9, "contains"]
+    assert both.loc[0.5, "online"][0] == pytest.approx(-0.15) and both.loc[0.9, "trials"] == 3
+    shown = tables.online_frame(both)
+    assert shown.loc[0.5, "same sign"] == "yes" and shown.loc[0.9, "same sign"] == "no"
+
+
+def test_the_fastest_curve_to_halfway():
+    curves = {"slow": [(0, 0.0), (100, 0.2), (200, 0.6)], "fast": [(0, 0.0), (50, 0.6)], "never": [(0, 0.0), (400, 0.1)]}
+    half = readout.halfways(curves, best_basis=0.0, line=1.0, mean_length=10.0)
+    assert readout.fastest(half) == ("fast", half["fast"]) and half["fast"]["steps"] == 50
+    name, rec = readout.fastest({"never": half["never"]})
+    assert name == "never" and not rec["reached"] and rec["budget"] == 400
+    m, lo, hi = readout.gap_closed(np.array([0.4, 0.5, 0.6]), 0.0, 1.0)
+    assert m == pytest.approx(0.5) and lo < 0.5 < hi

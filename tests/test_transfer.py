@@ -1,4 +1,4 @@
-"""Tests of the transfer machinery (companion.transfer, companion.finetune) on stand-ins.
+"""Tests of the transfer machinery (companion.racing.transfer, companion.racing.finetune) on stand-ins.
 
 The stand-ins are small and fast: a gymnasium environment with Discrete(5) actions and a
 hidden context, and arms that are SB3 ActorCriticPolicy networks biased toward the
@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from companion import replay, results, tables, transfer
-from companion.finetune import Finetune, OnlineLearner, make_model
-from companion.rollout import Evaluator, sample
+from companion.racing import replay, results, transfer
+from companion.book import tables
+from companion.racing.finetune import Finetune, OnlineLearner, make_model
+from companion.racing.rollout import Evaluator, sample
 from companion.ucb import CausalUCB
 from standins import synthetic_result, KWARGS, StandInEnv, stand_in_env, stand_in_policy, stand_in_setup  # noqa: F401
 
@@ -225,7 +226,7 @@ def test_sensitivity_on_frozen_arms_prefers_causal_ties():
 
 
 def test_numpy_actor_matches_sb3():
-    from companion.rollout import action_probs, actor
+    from companion.racing.rollout import action_probs, actor
 
     policy = make_model(stand_in_env(), KWARGS, stand_in_policy(3, 0), 1e-4, 0).policy
     obs = np.random.default_rng(0).uniform(-1, 1, (7, 4)).astype(np.float32)
@@ -238,7 +239,7 @@ def test_cache_key_follows_scheme_weights_and_settings():
     assert a.params() != stand_in_setup(scheme=Finetune(lr=2e-4, update_every=2, replay=4)).params()
     assert a.params() != stand_in_setup(tie="random").params()
     assert a.params() != stand_in_setup(policies=(stand_in_policy(1, 0), stand_in_policy(2, 9))).params()
-    assert {"companion.transfer", "companion.ucb", "companion.bounds", "companion.finetune"} <= set(a.params()["code"])
+    assert {"companion.racing.transfer", "companion.ucb", "companion.bounds", "companion.racing.finetune"} <= set(a.params()["code"])
 
 
 def test_tie_share_replays_the_bandit():

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from companion.bandit import example1, run_policy
+from companion.bandit.model import example1, run_policy
 from companion.ucb import CausalUCB, inverse_explore, log_explore, pruned_arms
 
 

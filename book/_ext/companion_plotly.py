@@ -1,6 +1,6 @@
 """Sphinx extension of the companion: plotly.js for the kernel-free slider figures.
 
-``companion.plotting.interactive`` writes each figure without its JavaScript (4.6 MiB).
+``companion.book.plotting.interactive`` writes each figure without its JavaScript (4.6 MiB).
 This copies ``plotly.min.js`` from the installed plotly package into the built
 ``_static`` (so the file is not kept in git, and its version is the lock's) and loads it
 on the pages that hold a plotly figure, before require.js (which the widget pages load),

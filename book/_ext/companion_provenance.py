@@ -24,7 +24,7 @@ from pathlib import Path
 
 LOCK = "environment.lock"
 PROFILE_VAR, PROFILE_DEFAULT = "COMPANION_PROFILE", "full"
-SEED_VAR = "COMPANION_SEED"   # the pipeline seed (companion.profiles.pipeline_seed), named when not 0
+SEED_VAR = "COMPANION_SEED"   # the pipeline seed (companion.pipeline.profiles.pipeline_seed), named when not 0
 
 
 def _git(root: Path, *args: str) -> str | None:

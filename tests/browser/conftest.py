@@ -2,33 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import shutil
 import tempfile
 
 import pytest
 
-
-def new_driver(home: str, width: int = 1280, height: int = 1600):
-    """A headless Chromium that makes no network lookups of its own and keeps its profile,
-    crash reports and caches under ``home`` (a temporary folder), not in the user's."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    chromedriver = shutil.which("chromedriver")
-    assert chromium and chromedriver, "install Debian's chromium and chromium-driver (make test does)"
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = chromium
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", f"--window-size={width},{height}", "--allow-file-access-from-files",
-                 f"--user-data-dir={os.path.join(home, 'profile')}"):
-        opts.add_argument(flag)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    env = dict(os.environ, HOME=home, XDG_CONFIG_HOME=os.path.join(home, ".config"),
-               XDG_CACHE_HOME=os.path.join(home, ".cache"))
-    return webdriver.Chrome(service=Service(chromedriver, env=env), options=opts)
+from companion.book.browser import new_driver
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """Browser test of the built book's kernel-free figures: every plotly slider moves the figure.
 
 Run after a book build, like test_pages.py (``BOOK_HTML`` names the HTML folder). For
-each chapter page that holds a plotly figure (``companion.plotting.interactive``), and
+each chapter page that holds a plotly figure (``companion.book.plotting.interactive``), and
 for each figure on it, the test clicks the slider's rail at its left end and then at its
 right end, as a reader would, and asserts each time that plotly.js redrew the figure:
 other traces are shown and the plotted SVG differs. A page whose plotly.js failed to

@@ -1,0 +1,114 @@
+"""Execute the book's chapters into its jupyter-cache, several at a time.
+
+``make book`` runs this script beside ``python -m companion all``, which builds every
+cached stage: a chapter that needs a stage still being built waits for it (the
+artifacts' build lock) and then loads it, so chapters only load results, draw and check,
+and are independent of one another. This script runs them ``--jobs`` at a time (each in
+its own kernel, in its own folder, as myst-nb would) and stores each executed notebook
+in the build's jupyter-cache. The book build that follows finds every chapter there
+("Using cached notebook") and executes none.
+
+It stays exact: a chapter is read with myst-nb's own reader, so its cache record has the
+hash that the build looks up, and it runs with the build's timeout. A chapter already in
+the cache with the same code is skipped. The last chapter of the table of contents (the
+reproduction chapter, which tabulates the others' execution times and the stages'
+costs) runs after all others, and ``--all-but-last`` leaves it out, for a second call
+once every stage is built. A chapter that fails stops the script with its traceback and
+exit code 1.
+
+    python -m companion.book.chapters --cache _build/.jupyter_cache --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import yaml
+
+from companion.pipeline.artifacts import REPO as ROOT
+
+
+def toc_order(toc: Path = ROOT / "_toc.yml") -> list[Path]:
+    """The chapters' ``.md`` files in the table of contents' order (root first)."""
+    data = yaml.safe_load(toc.read_text())
+    out = [data["root"]]
+    for part in data.get("parts", []):
+        out += [c["file"] for c in part.get("chapters", [])]
+    return [(ROOT / f).with_suffix(".md") for f in out]
+
+
+def is_notebook(path: Path) -> bool:
+    head = path.read_text(encoding="utf-8")[:600]
+    return head.startswith("---") and "jupytext:" in head and "kernelspec:" in head
+
+
+def _read(path: Path):
+    from myst_nb.core.read import read_myst_markdown_notebook
+
+    return read_myst_markdown_notebook(path.read_text(encoding="utf-8"), add_source_map=True, path=path)
+
+
+def run_one(path: str, cache_path: str, timeout: int) -> tuple[str, float, str | None]:
+    """Execute one chapter and cache it: ``(name, seconds, traceback or None)``."""
+    from jupyter_cache import get_cache
+    from jupyter_cache.base import CacheBundleIn
+    from jupyter_cache.executors.utils import single_nb_execution
+
+    p = Path(path)
+    nb = _read(p)
+    result = single_nb_execution(nb, cwd=str(p.parent), allow_errors=False, timeout=timeout, meta_override=True)
+    if result.err is not None:
+        return p.name, result.time, result.exc_string
+    get_cache(cache_path).cache_notebook_bundle(
+        CacheBundleIn(nb, str(p), data={"execution_seconds": result.time, "executed_by": "execute_chapters"}),
+        check_validity=False, overwrite=True)
+    return p.name, result.time, None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cache", default=str(ROOT / "_build" / ".jupyter_cache"), help="the build's jupyter-cache folder")
+    ap.add_argument("--jobs", type=int, default=2, help="chapters executed at once")
+    ap.add_argument("--timeout", type=int, default=7200, help="seconds per cell (the build's execute.timeout)")
+    ap.add_argument("--all-but-last", action="store_true",
+                    help="leave out the last chapter (the reproduction chapter) for a later call")
+    args = ap.parse_args(argv)
+    from jupyter_cache import get_cache
+
+    cache = get_cache(args.cache)
+    notebooks = [p for p in toc_order() if is_notebook(p)]
+    todo = []
+    for path in notebooks:
+        try:
+            cache.match_cache_notebook(_read(path))
+        except KeyError:
+            todo.append(path)
+    if not todo:
+        print("execute_chapters: every chapter is in the cache")
+        return 0
+    final = notebooks[-1]   # the reproduction chapter reads the others' execution records
+    first, last = [p for p in todo if p != final], [p for p in todo if p == final and not args.all_but_last]
+    start = time.perf_counter()
+    for batch in (first, last):
+        if not batch:
+            continue
+        with ProcessPoolExecutor(max_workers=max(1, min(args.jobs, len(batch) or 1))) as pool:
+            futures = [pool.submit(run_one, str(p), args.cache, args.timeout) for p in batch]
+            for f in as_completed(futures):
+                name, seconds, err = f.result()
+                if err is not None:
+                    print(f"execute_chapters: {name} failed after {seconds:.0f} s\n{err}", file=sys.stderr)
+                    for other in futures:
+                        other.cancel()
+                    return 1
+                print(f"execute_chapters: {name} executed in {seconds:.1f} s", flush=True)
+    print(f"execute_chapters: {len(first) + len(last)} chapter(s) in {time.perf_counter() - start:.0f} s wall-clock")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

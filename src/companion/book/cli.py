@@ -1,0 +1,253 @@
+"""Command line: ``python -m companion STAGE --profile {ci,full} [--json PATH] [...]``.
+
+Each stage of the racing pipeline runs outside Jupyter, with progress bars, so a long run
+can be started in a terminal; results land in the artifact cache, where a later notebook
+or stage finds them. :func:`main` parses the arguments and returns an exit code: 0 on
+success, 2 on a user error (one line on stderr: a bad profile, an unreachable
+scheduler), 1 on any other failure (with its traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from companion.racing import basis, experts, oracle, results, table2
+from companion.book import claims as claims_report
+from companion.racing import ceiling
+from companion.studies import racemap, search, studymap
+from companion.pipeline import profiles
+from companion.book import reference
+from companion.pipeline.display import show_progress
+from companion.book.plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
+
+
+class UserError(Exception):
+    """An error in what the user asked for: reported in one line, exit code 2."""
+
+
+def _write_json(args, doc) -> None:
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+        print(f"json: {args.json}")
+
+
+def cmd_experts(args) -> int:
+    bundle = experts.expert_bundle(args.config, jobs=args.jobs, progress=show_progress())
+    for u, rep in bundle.report.items():
+        print(f"expert U={u}: finish rate {rep['finish_rate']:.1%} over {rep['episodes']} episodes, "
+              f"mean V = {rep['mean_return']:.3f}")
+    _write_json(args, {str(u): r for u, r in bundle.report.items()})
+    return 0
+
+
+def cmd_dataset(args) -> int:
+    data = experts.load_dataset(args.config, jobs=args.jobs, progress=show_progress())
+    print(f"{len(data)} expert episodes, mean length {data.lengths.mean():.1f}, "
+          f"mean V = {data.returns.mean():.3f} (min {data.returns.min():.3f}, max {data.returns.max():.3f})")
+    _write_json(args, {"n_episodes": len(data), "returns": data.returns.tolist()})
+    return 0
+
+
+def cmd_basis(args) -> int:
+    b = basis.load_basis(args.config, progress=show_progress())
+    print(f"K = {b.k} basis policies; cluster sizes {np.bincount(b.labels).tolist()}")
+    for name, (test, train) in b.accuracy.items():
+        (r0, f0), (r1, f1) = b.track_returns[name]
+        print(f"{name:6s} held-out accuracy {test:.3f} (train {train:.3f}); V on track 0: {r0:.3f} "
+              f"(finish {f0:.0%}), on track 1: {r1:.3f} (finish {f1:.0%})")
+    _write_json(args, {"k": b.k, "accuracy": b.accuracy, "track_returns": b.track_returns})
+    return 0
+
+
+def cmd_table2(args) -> int:
+    t = table2.table2(args.config, progress=show_progress())
+    print("arm   P(mu_k)  E[V|mu_k]  E[V|do(mu_k)]     E[V|do(expert)]   l_k     h_k (eq. 4)  h_k (eq. 3)")
+    for k in range(len(t.p)):
+        print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"
+              f"  {t.expert_value[k]:7.3f} +- {t.expert_value_se[k]:.3f}"
+              f"  {t.lower[k]:7.3f}  {t.upper[k]:7.3f}  {t.upper3[k]:11.3f}")
+    print(f"V_l = {t.v_min:.3f}, V_u = {t.v_max:.3f}, gamma = {t.gamma}; ARI vs hidden U = {t.ari:.3f}")
+    _write_json(args, t.to_json())
+    return 0
+
+
+def cmd_oracle(args) -> int:
+    _, value = oracle.load_oracle(args.config, jobs=args.jobs)
+    budget = args.config.budget(oracle.BUDGETS)
+    print(oracle.oracle_candidates(args.config).drop(columns="curve").round(3))
+    print(f"oracle: the better context-unaware PPO candidate, {budget.steps} steps each, mixed value {value:.3f}")
+    _write_json(args, {"profile": args.config.profile, "steps": budget.steps, "oracle_value": value})
+    return 0
+
+
+def cmd_transfer(args) -> int:
+    result = results.run_experiment(args.config, jobs=args.jobs, scheduler=args.scheduler)
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.precision", 3):
+        print(result.table())
+        print(claims_report.frame(result.claim_list()))
+    if args.json:
+        base = Path(args.json)
+        figures = {"fig2b": plot_transfer, "arms": plot_arm_choice, "sensitivity": lambda r: plot_sensitivity(r.sens)}
+        for name, plot in figures.items():
+            path = base.with_name(f"{base.stem}-{name}.png")
+            plot(result).savefig(path, dpi=120)
+            print(f"figure: {path}")
+        Path(args.json).write_text(json.dumps(result.to_json()))
+        print(f"json: {args.json}")
+    return 0
+
+
+def cmd_study(args) -> int:
+    racing = [] if args.bandit_only else racemap.racing_map(args.config)
+    doc = studymap.to_json(studymap.bandit_map(args.config), racing=racing)
+    print(f"study: {len(doc['bandit'])} bandit cells, {len(doc['racing'])} racing cells")
+    _write_json(args, doc)
+    return 0
+
+
+def cmd_all(args) -> int:
+    """Every cached stage the chapters load, in the order they need them, with the seconds
+    each took (0 when it was cached): what ``make book`` builds before the chapters run."""
+    p, progress = args.config, show_progress()
+    steps = [("experts", lambda: experts.expert_bundle(p, jobs=args.jobs, progress=progress)),
+             ("dataset", lambda: experts.load_dataset(p)),
+             ("basis", lambda: basis.load_basis(p, progress=progress)),
+             ("table2", lambda: table2.table2(p, progress=progress)),
+             ("oracle", lambda: oracle.load_oracle(p, progress, args.jobs)),
+             ("headroom", lambda: ceiling.references(p, progress=progress)),
+             ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
+             ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress)),
+             ("bandit map", lambda: studymap.bandit_map(p)),
+             ("racing map", lambda: racemap.racing_map(p)),
+             *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
+               for q in racemap.ONLINE_P]]
+    total, seconds = time.perf_counter(), {}
+    for name, run in steps:
+        start = time.perf_counter()
+        run()
+        seconds[name] = round(time.perf_counter() - start, 1)
+        print(f"all: {name:28s} {seconds[name]:7.1f} s", flush=True)
+    print(f"all: every stage of profile {p.profile} (pipeline seed {p.seed}) is in the cache "
+          f"({time.perf_counter() - total:.0f} s)")
+    _write_json(args, {"profile": p.profile, "seed": p.seed, "stages": seconds})
+    return 0
+
+
+def cmd_check(args) -> int:
+    ok, diff = reference.check(args.config, update=args.update)
+    target = reference.path(args.config)
+    if args.update:
+        print(f"reference results written: {target}")
+        return 0
+    bad = diff[~diff["ok"]]
+    with pd.option_context("display.width", 250, "display.max_rows", 500, "display.max_colwidth", 60):
+        print(diff if args.verbose or not ok else f"{len(diff)} results within tolerance of {target}")
+        if not ok:
+            print(f"\n{len(bad)} result(s) moved beyond tolerance of {target}:\n{bad}")
+    _write_json(args, {"ok": ok, "moved": bad.reset_index().to_dict(orient="records")})
+    return 0 if ok else 1
+
+
+def cmd_readme(args) -> int:
+    current = reference.sync_readme(check=args.check)
+    _write_json(args, {"current": current})
+    if args.check:
+        print("README.md's claims are current" if current else
+              "README.md's claims differ from results/reference-full.json: run python -m companion readme")
+        return 0 if current else 1
+    print("README.md's claims " + ("were already current" if current else "rewritten from results/reference-full.json"))
+    return 0
+
+
+STAGES: dict[str, tuple[Callable, str]] = {
+    "experts": (cmd_experts, "train the two context-aware PPO experts"),
+    "dataset": (cmd_dataset, "roll out the expert dataset tau_D (U dropped)"),
+    "basis": (cmd_basis, "cluster tau_D and behaviour-clone the basis policies"),
+    "table2": (cmd_table2, "the Table 2 analogue: E[V|mu_k], E[V|do(mu_k)], l_k, h_k"),
+    "oracle": (cmd_oracle, "train the context-unaware PPO oracle pi*"),
+    "transfer": (cmd_transfer, "Algorithm 1 against its baselines (Fig. 2b)"),
+    "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
+    "all": (cmd_all, "every cached stage the chapters load, in order (make book runs it first)"),
+    "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
+    "readme": (cmd_readme, "write README.md's list of claims from results/reference-full.json"),
+}
+"""Stage name -> (function, one-line description)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m companion", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="stage", required=True)
+    for name, (_, help_) in STAGES.items():
+        s = sub.add_parser(name, help=help_, description=help_)
+        s.add_argument("--profile", choices=profiles.PROFILES, default=None,
+                       help="budget profile (default: $COMPANION_PROFILE or full)")
+        s.add_argument("--json", metavar="PATH", default=None, help="also write the result as JSON")
+        s.add_argument("--jobs", type=int, default=None,
+                       help="parallel processes, one torch thread each (default: $COMPANION_JOBS or 2)")
+        s.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="run trials on this dask.distributed scheduler (transfer)")
+        s.add_argument("--seed", type=int, default=None,
+                       help="pipeline seed s, 0..999: every racing stage re-seeded (default: $COMPANION_SEED or 0)")
+        if name == "study":
+            s.add_argument("--bandit-only", action="store_true", help="the bandit map alone (no racing stage runs)")
+        if name == "check":
+            s.add_argument("--update", action="store_true", help="rewrite the reference file with this build's results")
+            s.add_argument("--verbose", action="store_true", help="print every compared number")
+        if name == "readme":
+            s.add_argument("--check", action="store_true", help="only say whether the README is current (exit 1 if not)")
+    return p
+
+
+def _check(args) -> None:
+    """User errors found before any work starts."""
+    try:
+        args.config = profiles.resolve(args.profile, args.seed)   # resolved once, passed to every stage
+        args.profile = args.config.profile
+        profiles.jobs(args.jobs)
+        if args.seed is not None:   # through the environment, so worker processes see it too
+            os.environ[profiles.SEED_VAR] = str(args.seed)
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    if args.scheduler:
+        _check_scheduler(args.scheduler)
+    if args.json and not Path(args.json).resolve().parent.is_dir():
+        raise UserError(f"--json {args.json}: folder {Path(args.json).resolve().parent} does not exist")
+
+
+def _check_scheduler(address: str, timeout: float = 5.0) -> None:
+    """A dask scheduler address must answer a TCP connection within ``timeout`` seconds."""
+    rest = address.split("://", 1)[-1]
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise UserError(f"--scheduler {address!r} is not of the form tcp://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as err:
+        raise UserError(f"cannot reach the scheduler at {address}: {err}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one stage; see the module docstring for the exit codes."""
+    args = build_parser().parse_args(argv)
+    run, _ = STAGES[args.stage]
+    try:
+        _check(args)
+        return int(run(args) or 0)
+    except UserError as err:
+        print(f"python -m companion {args.stage}: {err}", file=sys.stderr)
+        return 2
+    except Exception:   # an import or runtime failure: the real message, and a non-zero exit
+        traceback.print_exc()
+        print(f"python -m companion {args.stage}: failed (traceback above)", file=sys.stderr)
+        return 1

@@ -1,0 +1,68 @@
+"""Print the single-page book to one PDF with headless Chromium (``make pdf``).
+
+``jupyter-book build --builder singlehtml`` writes the whole book as one HTML page,
+from the same executed notebooks as the HTML book (jupyter-cache). This opens that page
+in Debian's headless Chromium, waits until MathJax has typeset every formula and every
+image has loaded, and prints it to PDF (A4, backgrounds on), offline. The plotly figures
+print as shown (each at its first slider position); the matplotlib figures print as well.
+
+Usage: ``python -m companion.book.pdf SINGLEHTML_PAGE OUT.pdf``; exit code 0 on success.
+"""
+
+from __future__ import annotations
+
+import base64
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from companion.book.browser import new_driver
+
+READY = """
+const math = !window.MathJax || !MathJax.startup || MathJax.startup.promise === undefined ? true
+  : (window.__typeset_done === true);
+if (window.MathJax && MathJax.startup && MathJax.startup.promise && window.__typeset_done === undefined) {
+  window.__typeset_done = false;
+  MathJax.startup.promise.then(() => { window.__typeset_done = true; });
+}
+const images = Array.from(document.images).every(i => i.complete);
+return document.readyState === 'complete' && math && images;
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m companion.book.pdf SINGLEHTML_PAGE OUT.pdf", file=sys.stderr)
+        return 2
+    page, out = Path(args[0]).resolve(), Path(args[1])
+    if not page.is_file():
+        print(f"no page {page}: build it with jupyter-book build --builder singlehtml", file=sys.stderr)
+        return 1
+    from selenium.webdriver.common.print_page_options import PrintOptions
+
+    with tempfile.TemporaryDirectory(prefix="chromium-") as home:
+        driver = new_driver(home)
+        try:
+            driver.get(page.as_uri())
+            deadline = time.time() + 180
+            while not driver.execute_script(READY):
+                if time.time() > deadline:
+                    print("the page did not finish typesetting within 180 s", file=sys.stderr)
+                    return 1
+                time.sleep(0.5)
+            opts = PrintOptions()
+            opts.background = True
+            opts.page_width, opts.page_height = 21.0, 29.7  # A4, in cm
+            pdf = base64.b64decode(driver.print_page(opts))
+        finally:
+            driver.quit()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_bytes(pdf)
+    print(f"{out}: {len(pdf) / 1e6:.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
