@@ -18,7 +18,7 @@ export ATEN_CPU_CAPABILITY ?= avx2
 export ONEDNN_MAX_CPU_ISA ?= AVX2
 export OPENBLAS_CORETYPE ?= Haswell
 
-.PHONY: book pdf test lab venv browser-deps clean clean-cache
+.PHONY: book pdf test lab venv browser-deps clean clean-cache draws
 
 venv: $(STAMP)
 
@@ -68,6 +68,13 @@ book: $(STAMP)
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full || { \
 	  echo "make book: results moved beyond tolerance of results/reference-full.json (table above);"; \
 	  echo "  if the change is deliberate: $(PY) -m companion check --profile full --update, and commit the file"; exit 1; }
+
+# Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its
+# seed), pooled, into results/draws-full.json: commit the file. About an hour on this 2-core
+# machine. make book shows it only while its draw 0 is the build's own (companion.studies.draws).
+draws: $(STAMP)
+	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
+	  $(PY) -m companion draws --profile full --seeds 0 1 2 3 4 --json results/draws-full.json
 
 # One PDF of the whole book, offline: the single-page HTML of the same executed notebooks
 # (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with

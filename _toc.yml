@@ -13,6 +13,7 @@ parts:
       - file: notebooks/06_basis_policies
       - file: notebooks/07_transfer
       - file: notebooks/08_when_bounds_help
+      - file: notebooks/11_draws
   - caption: About this companion
     chapters:
       - file: notebooks/09_errata

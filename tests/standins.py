@@ -24,8 +24,8 @@ cloudpickle.register_pickle_by_value(sys.modules[__name__])  # stand-ins travel 
 GAMMA = 0.99
 R_FINISH, R_CONTACT, R_STEP, MAX_STEPS = 1.0, -0.08, -0.003, 30
 STAND_IN = "companion_test/StandIn-v0"
-TINY = experts.ExpertBudget(timesteps=(2048, 2048), runs=(1, 2), eval_episodes=20, min_finish_rate=0.9, n_episodes=40, seed=3,
-                            cautious=(False, False))   # the stand-in task has no cautious driver to find
+TINY = experts.ExpertBudget(timesteps=(2048, 2048), max_runs=(1, 2), eval_episodes=20, min_finish_rate=0.9, margin=0.1,
+                            n_episodes=40, seed=3)   # the stand-in task has no reference driver: the finish rate decides
 TINY_PPO = dict(n_steps=128, batch_size=64, n_epochs=10, learning_rate=1e-2)
 
 

@@ -301,3 +301,31 @@ def test_frame_and_summary():
 def test_bad_inputs_raise_naming_the_value(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_the_power_and_holm_of_statsmodels_agree_with_the_exact_rules():
+    """stats.trials_needed and stats.holm use statsmodels; here are the rules they replace,
+    written out: the smallest n whose noncentral-t power reaches 0.8, and Holm's step-down."""
+    import math
+
+    from scipy import stats as st
+
+    def exact_n(d, power=0.8, alpha=0.05):
+        n = 2
+        while True:
+            c, nc = st.t.ppf(1 - alpha / 2, n - 1), d * math.sqrt(n)
+            if st.nct.sf(c, n - 1, nc) + st.nct.cdf(-c, n - 1, nc) >= power:
+                return n
+            n += 1
+
+    rng = np.random.default_rng(5)
+    for target in (0.05, 0.1, 0.2, 0.4, 0.8, 1.5, 3.0):
+        x = standardized(40, int(1000 * target)) + target
+        d = x.mean() / x.std(ddof=1)
+        assert trials_needed(x) == exact_n(d), target
+    p = rng.random(7)
+    order = np.argsort(p)
+    steps = np.maximum.accumulate((7 - np.arange(7)) * p[order])
+    manual = np.empty(7)
+    manual[order] = np.minimum(1, steps)
+    assert np.allclose(holm(p), manual, rtol=0, atol=1e-15)

@@ -12,8 +12,9 @@ from companion.book import cli
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
                  "transfer": {"methods", "claims", "trials"}, "study": {"bandit", "racing"}, "all": {"stages"},
-                 "check": {"ok", "moved"}, "readme": {"current"}}
-EXTRA_ARGS = {"readme": ["--check"]}   # a test must not rewrite the README
+                 "check": {"ok", "moved", "mode"}, "readme": {"current"}, "draws": {"draws", "pooled", "provenance"}}
+EXTRA_ARGS = {"readme": ["--check"],   # a test must not rewrite the README
+              "draws": ["--seeds", "0"]}   # the book's own draw: built for the other stages already
 
 
 @pytest.mark.parametrize("stage", list(EXPECTED_KEYS))

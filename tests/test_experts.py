@@ -20,30 +20,41 @@ from companion.racing.rollout import simulate
 from companion.racing import env as racing
 from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, TINY_PPO, StandIn, _folders
 
-def test_expert_is_the_best_reliable_run(cache):
+def test_the_expert_is_the_first_accepted_run(cache):
     bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
-    assert [len(bundle.runs[u]) for u in (0, 1)] == list(TINY.runs)
     for u in (0, 1):
-        ok = [r for r in bundle.runs[u] if r["finish_rate"] >= TINY.min_finish_rate]
-        assert bundle.report[u] == max(ok, key=lambda r: r["mean_return"])
-        assert bundle.report[u]["seed"] == TINY.seed + TINY.first_run[u] + bundle.chosen[u]
-        np.testing.assert_array_equal(bundle.curves[u], bundle.run_curves[u][bundle.chosen[u]])
+        j = bundle.chosen[u]
+        assert bundle.accepted(u) and bundle.runs_needed(u) == j + 1
+        assert not any(experts.accepted(r) for r in bundle.runs[u][:j])    # no earlier run passed
+        assert [r["seed"] for r in bundle.runs[u]] == [TINY.seed + i for i in range(len(bundle.runs[u]))]
+        np.testing.assert_array_equal(bundle.curves[u], bundle.run_curves[u][j])
+        assert bundle.references[u] is None                                # the stand-in task has no reference
 
 
-def test_a_budget_that_leaves_out_low_seeds_trains_the_same_runs(cache):
-    # what justifies ExpertBudget.first_run: run j's outcome depends on its seed alone
-    later = dataclasses.replace(TINY, runs=(1, 1), first_run=(0, 1))
-    every, some = (experts.expert_bundle(budget=b, env_id=STAND_IN) for b in (TINY, later))
-    assert [r["seed"] for r in every.runs[1]] == [TINY.seed, TINY.seed + 1]
-    assert [r["seed"] for r in some.runs[1]] == [TINY.seed + 1]
-    assert some.runs[1][0] == every.runs[1][1] and some.runs[0] == every.runs[0]
-    np.testing.assert_array_equal(some.run_curves[1][0], every.run_curves[1][1])
+def test_without_an_accepted_run_the_best_is_used_and_said(tmp_path, monkeypatch):
+    monkeypatch.setenv("COMPANION_CACHE", str(tmp_path))
+    monkeypatch.setattr(experts, "PPO_KWARGS", TINY_PPO)
+    monkeypatch.setattr(experts, "N_ENVS", 1)
+    # a reference no run can come within the margin of: every run is trained, none accepted
+    monkeypatch.setattr(experts, "track_references", lambda budget, env_id: {u: {"driver": "x", "mean_return": 9.0}
+                                                                             for u in (0, 1)})
+    bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
+    for u in (0, 1):
+        assert len(bundle.runs[u]) == TINY.max_runs[u] and not bundle.accepted(u)
+        best = max(bundle.runs[u], key=lambda r: (r["finish_rate"] >= r["threshold"], r["mean_return"]))
+        assert bundle.report[u] == best
 
 
-@pytest.mark.parametrize("first_run", [(0,), (0, -1), (0, 1.5)])
-def test_a_bad_first_run_names_the_value(first_run):
-    with pytest.raises(ValueError, match=r"first_run="):
-        dataclasses.replace(TINY, first_run=first_run)
+def test_the_acceptance_rule():
+    rep = {"finish_rate": 0.97, "threshold": 0.95, "mean_return": 0.20, "reference": 0.24, "margin": 0.05}
+    assert experts.accepted(rep)
+    assert not experts.accepted({**rep, "mean_return": 0.18})       # too far below the track's reference
+    assert not experts.accepted({**rep, "finish_rate": 0.9})        # does not finish reliably
+    assert experts.accepted({**rep, "reference": None, "mean_return": -1.0})   # no reference: finishing decides
+    with pytest.raises(ValueError, match="margin="):
+        dataclasses.replace(TINY, margin=-0.1)
+    with pytest.raises(ValueError, match="max_runs="):
+        dataclasses.replace(TINY, max_runs=(1, 0))
 
 
 def test_dataset_has_no_context_field(cache):
@@ -155,11 +166,9 @@ def test_bad_budgets_are_named():
         dataclasses.replace(TINY_BASIS, n_eval_episodes=0)
 
 
-def test_a_cautious_expert_must_finish_the_other_track():
-    rep = {"finish_rate": 1.0, "threshold": 0.95, "other_finish_rate": 0.68, "cautious": True}
-    assert not experts._acceptable(rep)                         # learnt its own track by heart
-    assert experts._acceptable({**rep, "other_finish_rate": 0.97})
-    assert experts._acceptable({**rep, "cautious": False})      # the aggressive expert may crash elsewhere
-    assert not experts._acceptable({**rep, "finish_rate": 0.9, "cautious": False})
-    with pytest.raises(ValueError, match="cautious"):
-        dataclasses.replace(experts.BUDGETS["ci"], cautious=(True,))
+def test_the_racing_tracks_references_are_the_scripted_drivers():
+    b = dataclasses.replace(experts.BUDGETS["ci"], eval_episodes=12)
+    refs = experts.track_references(b)
+    assert refs[0]["driver"] == "straight_driver" and refs[1]["driver"].startswith("wall_follower(")
+    # full speed ahead finishes the straight track fast; the curved track costs more steps
+    assert refs[0]["mean_return"] > refs[1]["mean_return"] > 0

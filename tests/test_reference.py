@@ -32,8 +32,50 @@ def test_a_moved_value_fails_and_is_named():
     fresh = copy.deepcopy(_doc())
     fresh["table2"]["mu_0"]["E[V|mu_k]"] += 0.031          # beyond the 0.03 tolerance
     fresh["transfer"]["causal_ucb: final return"]["value"] += 0.01   # within its half-width
-    diff = reference.compare(fresh, _doc())
+    diff = reference.compare(fresh, _doc(), exact=False)
     assert list(diff.index[~diff["ok"]]) == ["Table 2 mu_0 E[V|mu_k]"]
+    # with the same fingerprint any difference is a change of code
+    exact = reference.compare(fresh, _doc(), exact=True)
+    assert set(exact.index[~exact["ok"]]) == {"Table 2 mu_0 E[V|mu_k]", "causal_ucb: final return"}
+
+
+def _draw(shift: float, verdict: str = "holds") -> dict:
+    """A reference document of another draw: every number moved by ``shift``."""
+    d = copy.deepcopy(_doc())
+    for values in d["table2"].values():
+        for q in values:
+            values[q] += shift
+    d["oracle_value"] += shift
+    d["basis_values"] = [v + shift for v in d["basis_values"]]
+    d["transfer"]["causal_ucb: final return"]["value"] += shift
+    d["claims"]["beats direct imitation"].update(estimate=0.25 + shift, verdict=verdict)
+    return d
+
+
+def test_another_machine_is_one_more_draw(tmp_path):
+    ref = {**_doc(), "numerics": {"cpu_isa": "avx2"}}
+    draws = tmp_path / "draws.json"
+    draws.write_text(json.dumps({"draws": [{"headline": _draw(s)} for s in (-0.1, -0.05, 0.0, 0.05, 0.1)]}))
+    # a build on another CPU whose numbers fall among the draws' passes ...
+    other = {**_draw(0.07), "numerics": {"cpu_isa": "avx512"}}
+    diff = reference.judge(other, ref, draws)
+    assert diff["ok"].all() and diff.attrs["mode"].startswith("another machine: one more draw")
+    # ... and fails when the same fingerprint says it should have been exact
+    assert not reference.judge({**other, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
+    # a change of code that moves the bounds far beyond the draws' spread fails in both modes
+    broken = copy.deepcopy(other)
+    broken["table2"]["mu_0"]["l_k"] -= 1.0
+    bad = reference.judge(broken, ref, draws)
+    assert list(bad.index[~bad["ok"]]) == ["Table 2 mu_0 l_k"]
+    assert not reference.judge({**broken, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
+    # a verdict none of the draws gave fails; not established never does
+    flipped = copy.deepcopy(other)
+    flipped["claims"]["beats direct imitation"]["verdict"] = "refuted"
+    assert not reference.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
+    flipped["claims"]["beats direct imitation"]["verdict"] = "not established"
+    assert reference.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
+    # without a draws file, another machine is held to the statistical noise alone
+    assert reference.judge(other, ref, tmp_path / "none.json").attrs["mode"].startswith("another machine, and no")
 
 
 def test_a_changed_verdict_fails():

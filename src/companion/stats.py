@@ -28,6 +28,8 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from scipy import stats
 from scipy.special import erfinv
+from statsmodels.stats.multitest import multipletests
+from statsmodels.stats.power import TTestPower
 
 VERDICTS = ("holds", "refuted", "not established")
 SIDES = ("<0", ">0")
@@ -126,10 +128,11 @@ def trials_needed(diff, power: float = 0.8, alpha: float = ALPHA) -> float | Non
     """Smallest number of paired trials at which a two-sided paired t-test at ``alpha``
     detects the observed standardized effect d = mean(diff) / sd(diff) with ``power``.
 
-    Exact noncentral-t power (df = n - 1, noncentrality d sqrt(n)), started from the
-    normal approximation n = ((z_{1-alpha/2} + z_power) / d)^2. None if the effect is 0
-    (to the rounding of the data); 2 if diff has no spread; the normal approximation
-    beyond 10^5 trials.
+    The power at n trials is statsmodels' ``TTestPower`` (exact noncentral t, df = n - 1,
+    noncentrality d sqrt(n)); the search starts from the normal approximation
+    n = ((z_{1-alpha/2} + z_power) / d)^2 (its root finder fails for large effects, so the
+    integer n is searched here). None if the effect is 0 (to the rounding of the data); 2
+    if diff has no spread; the normal approximation beyond 10^5 trials.
     """
     diff = _trials(diff, "diff")
     for label, v in (("power", power), ("alpha", alpha)):
@@ -141,14 +144,14 @@ def trials_needed(diff, power: float = 0.8, alpha: float = ALPHA) -> float | Non
     if sd == 0:
         return 2.0
     d = abs(m) / sd
-
-    def reached(n: int) -> bool:
-        c, nc = stats.t.ppf(1 - alpha / 2, n - 1), d * math.sqrt(n)
-        return stats.nct.sf(c, n - 1, nc) + stats.nct.cdf(-c, n - 1, nc) >= power
-
     n = max(2, math.ceil(((stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)) / d) ** 2))
     if n > 10**5:
         return float(n)
+    test = TTestPower()
+
+    def reached(n: int) -> bool:
+        return test.power(effect_size=d, nobs=n, alpha=alpha, alternative="two-sided") >= power
+
     while not reached(n):
         n += 1
     while n > 2 and reached(n - 1):
@@ -317,11 +320,7 @@ def holm(p_values) -> np.ndarray:
     for i, v in enumerate(p):
         if not 0 <= v <= 1:
             raise ValueError(f"p_values[{i}]={v} must be in [0, 1]")
-    order = np.argsort(p, kind="stable")
-    adjusted = np.minimum(1.0, np.maximum.accumulate((len(p) - np.arange(len(p))) * p[order]))
-    out = np.empty_like(p)
-    out[order] = adjusted
-    return out
+    return multipletests(p, method="holm")[1] if len(p) else p
 
 
 def adjust(claims: Sequence[Claim], alpha: float = ALPHA) -> list[Claim]:

@@ -25,7 +25,7 @@ import pandas as pd
 from companion.racing import basis, experts, oracle, results, table2
 from companion.book import claims as claims_report
 from companion.racing import ceiling
-from companion.studies import racemap, search, studymap
+from companion.studies import draws, racemap, search, studymap
 from companion.pipeline import profiles
 from companion.book import reference
 from companion.pipeline.display import show_progress
@@ -116,6 +116,22 @@ def cmd_study(args) -> int:
     return 0
 
 
+def cmd_draws(args) -> int:
+    summaries = draws.draws(args.config, seeds=args.seeds, scheduler=args.scheduler, progress=show_progress())
+    pooled = draws.pooled(summaries)
+    for s in summaries:
+        e = s["experts"]
+        print(f"draw {s['seed']}: trap (experts / clones) {s['trap']['experts']} / {s['trap']['clones']}; "
+              f"experts accepted {e['0']['accepted']} / {e['1']['accepted']} after "
+              f"{e['0']['runs_needed']} / {e['1']['runs_needed']} run(s)")
+    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+        print(pd.DataFrame({n: {k: c[k] for k in ("estimate", "lo", "hi", "verdict", "holds_in")}
+                            for n, c in pooled["claims"].items()}).T)
+    _write_json(args, {"profile": args.config.profile, "seeds": list(args.seeds), "draws": summaries,
+                       "pooled": pooled, "provenance": reference.provenance()})
+    return 0
+
+
 def cmd_all(args) -> int:
     """Every cached stage the chapters load, in the order they need them, with the seconds
     each took (0 when it was cached): what ``make book`` builds before the chapters run."""
@@ -131,7 +147,9 @@ def cmd_all(args) -> int:
              ("bandit map", lambda: studymap.bandit_map(p)),
              ("racing map", lambda: racemap.racing_map(p)),
              *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
-               for q in racemap.ONLINE_P]]
+               for q in racemap.ONLINE_P],
+             *[(f"draw at pipeline seed {s}", lambda s=s: draws.draw(profiles.Config(p.profile, s), progress))
+               for s in p.budget(draws.BUDGETS).seeds if p.budget(draws.BUDGETS).live and s != p.seed]]
     total, seconds = time.perf_counter(), {}
     for name, run in steps:
         start = time.perf_counter()
@@ -151,11 +169,13 @@ def cmd_check(args) -> int:
         print(f"reference results written: {target}")
         return 0
     bad = diff[~diff["ok"]]
+    print(f"check mode: {diff.attrs.get('mode', 'exact')}")
     with pd.option_context("display.width", 250, "display.max_rows", 500, "display.max_colwidth", 60):
         print(diff if args.verbose or not ok else f"{len(diff)} results within tolerance of {target}")
         if not ok:
             print(f"\n{len(bad)} result(s) moved beyond tolerance of {target}:\n{bad}")
-    _write_json(args, {"ok": ok, "moved": bad.reset_index().to_dict(orient="records")})
+    _write_json(args, {"ok": ok, "mode": diff.attrs.get("mode", "exact"),
+                       "moved": bad.reset_index().to_dict(orient="records")})
     return 0 if ok else 1
 
 
@@ -178,6 +198,7 @@ STAGES: dict[str, tuple[Callable, str]] = {
     "oracle": (cmd_oracle, "train the context-unaware PPO oracle pi*"),
     "transfer": (cmd_transfer, "Algorithm 1 against its baselines (Fig. 2b)"),
     "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
+    "draws": (cmd_draws, "the racing chain under several pipeline seeds, each draw and pooled"),
     "all": (cmd_all, "every cached stage the chapters load, in order (make book runs it first)"),
     "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
     "readme": (cmd_readme, "write README.md's list of claims from results/reference-full.json"),
@@ -194,11 +215,14 @@ def build_parser() -> argparse.ArgumentParser:
                        help="budget profile (default: $COMPANION_PROFILE or full)")
         s.add_argument("--json", metavar="PATH", default=None, help="also write the result as JSON")
         s.add_argument("--jobs", type=int, default=None,
-                       help="parallel processes, one torch thread each (default: $COMPANION_JOBS or 2)")
+                       help="parallel processes, one torch thread each (default: $COMPANION_JOBS or the cores available)")
         s.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="run trials on this dask.distributed scheduler (transfer)")
         s.add_argument("--seed", type=int, default=None,
                        help="pipeline seed s, 0..999: every racing stage re-seeded (default: $COMPANION_SEED or 0)")
+        if name == "draws":
+            s.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4],
+                           help="pipeline seeds of the draws (default: 0 1 2 3 4)")
         if name == "study":
             s.add_argument("--bandit-only", action="store_true", help="the bandit map alone (no racing stage runs)")
         if name == "check":

@@ -9,14 +9,20 @@ fails with a table of every difference. A deliberate change of results rewrites 
 (``python -m companion check --profile full --update``) in the same commit, so the git
 history of that file is the history of the companion's results.
 
-Tolerances. With the same floating-point code paths the pipeline is bit-identical
-(seeded, one torch thread per process), so any difference is a change of code. The
-paths are pinned where that is possible (:mod:`companion.pipeline.numerics`) and recorded in the
-file; a machine that runs other kernels trains other experts, and its results move by far more than their
-statistical noise (measured: two machines with different CPUs, same code and
-seed, moved 28 of 60 numbers). The tolerances are that noise: a few standard errors of
-the simulated means, the half-width of each statistic's 95% interval for the transfer
-results, and none for a verdict or a code path.
+Two modes, chosen by the numerics fingerprint (:func:`companion.pipeline.numerics.fingerprint`:
+the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
+
+- *exact*, when the fresh build's fingerprint is the reference's. The pipeline is then
+  bit-identical (seeded, one torch thread per process), so every number must be equal
+  and any difference is a change of code.
+- *another draw*, when it differs. A machine that runs other kernels trains other
+  experts (measured: an AMD and an Intel machine, same code and seed, moved 28 of 60
+  numbers), so its build is one more draw of the pipeline. Each number is judged
+  against the spread of the draws in ``results/draws-<profile>.json``
+  (:mod:`companion.studies.draws`): within :data:`SPREAD` standard deviations of their
+  mean, widened by the number's own statistical noise (:data:`TOLERANCES`); a verdict
+  must be one the draws gave, or *not established*. Without a draws file the noise
+  alone is the tolerance, and the table says so.
 """
 
 from __future__ import annotations
@@ -30,10 +36,11 @@ import pandas as pd
 from companion.pipeline import numerics
 from companion.pipeline.artifacts import REPO
 from companion.book.claims import summary
-from companion.stats import Claim, to_json
+from companion.stats import Claim
 from companion.pipeline import profiles
-from companion.racing.results import TransferResult, run_experiment
-from companion.racing.table2 import Table2, table2
+from companion.racing.results import headline as collect
+from companion.racing.results import run_experiment
+from companion.racing.table2 import table2
 
 FOLDER = REPO / "results"
 TOLERANCES = {"table2": 0.03, "bounds": 0.05, "oracle": 0.03, "start": 0.03}
@@ -41,38 +48,84 @@ TOLERANCES = {"table2": 0.03, "bounds": 0.05, "oracle": 0.03, "start": 0.03}
 value and the start values; transfer statistics and claims use their own intervals"""
 
 
+SPREAD = 3.0
+"""how many standard deviations of the draws a fresh number from another machine may lie
+from their mean"""
+
+
 def path(config: profiles.Config | str | None = None) -> Path:
     """``results/reference-<profile>.json``."""
     return FOLDER / f"reference-{profiles.resolve(config).profile}.json"
 
 
-def collect(t: Table2, result: TransferResult) -> dict:
-    """The headline numbers of one build, as the reference file stores them."""
-    arms = {f"mu_{k}": {"P(mu_k)": float(t.p[k]), "E[V|mu_k]": float(t.empirical_mean[k]),
-                        "E[V|do(mu_k)]": float(t.true_value[k]), "E[V|do(expert)]": float(t.expert_value[k]),
-                        "l_k": float(t.lower[k]), "h_k eq. (4)": float(t.upper[k]), "h_k eq. (3)": float(t.upper3[k])}
-            for k in range(len(t.p))}
-    table = result.table()
-    stats = {}
-    for m in table.index:
-        for col in table.columns:
-            if col.endswith((" lo", " hi")) or not np.isfinite(table.loc[m, col]):
-                continue
-            lo, hi = table.loc[m].get(f"{col} lo", np.nan), table.loc[m].get(f"{col} hi", np.nan)
-            stats[f"{m}: {col}"] = {"value": float(table.loc[m, col]),
-                                    "half_width": float((hi - lo) / 2) if np.isfinite(lo) else None}
-    claims = {c.pop("name"): c for c in to_json(result.claim_list())}   # every Claim field
-    return {"profile": result.profile, "trials": result.trials, "episodes": result.episodes,
-            "numerics": numerics.fingerprint(), "table2": arms,
-            "oracle_value": result.oracle_value, "basis_values": result.basis_values.tolist(),
-            "transfer": stats, "claims": claims}
+def draws_path(config: profiles.Config | str | None = None) -> Path:
+    """``results/draws-<profile>.json``, written by ``python -m companion draws --json``."""
+    return FOLDER / f"draws-{profiles.resolve(config).profile}.json"
 
 
-def compare(fresh: dict, ref: dict) -> pd.DataFrame:
-    """One row per number: reference, fresh, difference, tolerance and whether it is within."""
+def provenance() -> dict[str, str]:
+    """What made a results file: the commit (and whether the tree had uncommitted
+    changes), the date, and the numerics fingerprint."""
+    import subprocess
+    import time
+
+    def git(*args):
+        try:
+            out = subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, timeout=20)
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return out.stdout.strip() if out.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no")) if commit else None
+    return {"commit": commit or "unknown", "uncommitted changes": dirty,
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "numerics": numerics.fingerprint()}
+
+
+def _flat(doc: dict) -> dict[str, float | str]:
+    """The comparable numbers of a reference document, by the quantity names of :func:`compare`."""
+    out = {}
+    for arm, values in doc["table2"].items():
+        for q, v in values.items():
+            out[f"Table 2 {arm} {q}"] = v
+    out["oracle value"] = doc["oracle_value"]
+    for k, v in enumerate(doc["basis_values"]):
+        out[f"start value mu_{k}"] = v
+    for q, r in doc["transfer"].items():
+        out[q] = r["value"]
+    for name, c in doc["claims"].items():
+        out[f"claim '{name}': verdict"] = c["verdict"]
+        out[f"claim '{name}': estimate"] = c["estimate"]
+    return out
+
+
+def spread_tolerances(ref: dict, draws: list[dict]) -> dict[str, tuple]:
+    """Per quantity, what another draw may show: ``(mean, tolerance)`` of the draws'
+    numbers (tolerance = :data:`SPREAD` standard deviations plus the reference's own
+    noise), or for a verdict the set of verdicts the draws gave."""
+    flats = [_flat(d) for d in draws]
+    noise = {q: t for q, t in compare(ref, ref, exact=False)["tolerance"].items() if isinstance(t, float)}
+    out = {}
+    for q in flats[0]:
+        values = [f.get(q) for f in flats]
+        if any(isinstance(v, str) for v in values):
+            out[q] = set(values) | {"not established"}
+        elif all(v is not None for v in values):
+            v = np.array(values, float)
+            sd = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+            out[q] = (float(v.mean()), SPREAD * sd + noise.get(q, 0.0))
+    return out
+
+
+def compare(fresh: dict, ref: dict, exact: bool = True) -> pd.DataFrame:
+    """One row per number: reference, fresh, difference, tolerance and whether it is within.
+    ``exact``: every number must equal the reference's (the same fingerprint); else each
+    has its statistical tolerance (:data:`TOLERANCES`, the intervals of the transfer results)."""
     rows = []
 
     def add(quantity, r, f, tol):
+        if exact and tol is not None:
+            tol = 0.0
         if isinstance(r, str) or isinstance(f, str):
             rows.append({"quantity": quantity, "reference": r, "fresh": f, "difference": "",
                          "tolerance": "equal", "ok": r == f})
@@ -83,8 +136,9 @@ def compare(fresh: dict, ref: dict) -> pd.DataFrame:
 
     for key in ("profile", "trials", "episodes"):
         add(key, str(ref.get(key)), str(fresh.get(key)), None)
-    for key, r in ref.get("numerics", {}).items():   # the code paths (companion.pipeline.numerics): the likely
-        add(f"numerics: {key}", str(r), str(fresh.get("numerics", {}).get(key)), None)   # cause of a move
+    if exact:   # the code paths (companion.pipeline.numerics) that make an exact comparison possible
+        for key, r in ref.get("numerics", {}).items():
+            add(f"numerics: {key}", str(r), str(fresh.get("numerics", {}).get(key)), None)
     for arm, values in ref["table2"].items():
         for q, r in values.items():
             tol = TOLERANCES["bounds"] if q.startswith(("l_k", "h_k")) else TOLERANCES["table2"]
@@ -116,8 +170,35 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
             sync_readme()   # the README quotes the full profile's claims
         diff = compare(fresh, fresh)
         return True, diff
-    diff = compare(fresh, json.loads(target.read_text()))
+    diff = judge(fresh, json.loads(target.read_text()), draws_path(config))
     return bool(diff["ok"].all()), diff
+
+
+def judge(fresh: dict, ref: dict, draws_file: Path | None = None) -> pd.DataFrame:
+    """:func:`compare` in the mode the fingerprints call for (see the module's docstring);
+    the table's ``attrs["mode"]`` names it."""
+    if fresh.get("numerics") == ref.get("numerics"):
+        diff = compare(fresh, ref, exact=True)
+        diff.attrs["mode"] = "exact: the same numerics fingerprint as the reference"
+        return diff
+    if draws_file is None or not Path(draws_file).exists():
+        diff = compare(fresh, ref, exact=False)
+        diff.attrs["mode"] = ("another machine, and no draws file: each number within its own "
+                              "statistical noise of the reference")
+        return diff
+    draws = [d["headline"] for d in json.loads(Path(draws_file).read_text())["draws"]]
+    allowed, rows = spread_tolerances(ref, draws), []
+    for q, f in _flat(fresh).items():
+        a = allowed.get(q)
+        if isinstance(a, set):
+            rows.append({"quantity": q, "draws": ", ".join(sorted(a - {"not established"})), "fresh": f,
+                         "tolerance": "a verdict the draws gave", "ok": f in a})
+        elif a is not None:
+            rows.append({"quantity": q, "draws": a[0], "fresh": f, "tolerance": a[1],
+                         "ok": bool(f is not None and abs(f - a[0]) <= a[1] + 1e-12)})
+    diff = pd.DataFrame(rows).set_index("quantity")
+    diff.attrs["mode"] = f"another machine: one more draw, judged against the spread of {len(draws)} draws"
+    return diff
 
 
 README = REPO / "README.md"

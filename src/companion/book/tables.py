@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from companion.racing import env as racing
-from companion.racing.experts import TRACK_NAMES, run_seed
+from companion.racing.experts import TRACK_NAMES, accepted
 from companion.paper import PAPER_TABLE2
 
 
@@ -153,7 +153,9 @@ def driver_frame(stats: dict[tuple[str, int], dict[str, float]]):
 def runs_frame(bundle):
     """Every PPO run of both experts on its own track, the chosen ones marked (a DataFrame)."""
     rows = [{"expert": f"U={u} ({TRACK_NAMES[u]})", "seed": r["seed"], "chosen": "yes" if j == bundle.chosen[u] else "",
-             "finish rate": r["finish_rate"], "mean return V": r["mean_return"], "mean steps": r["mean_steps"],
+             "accepted": "yes" if accepted(r) else "no",
+             "finish rate": r["finish_rate"], "mean return V": r["mean_return"],
+             "track's reference": "" if r["reference"] is None else r["reference"], "mean steps": r["mean_steps"],
              "mean return V, greedy actions": r["greedy_mean_return"],
              "mean steps, greedy actions": r["greedy_mean_steps"]}
             for u, reps in bundle.runs.items() for j, r in enumerate(reps)]
@@ -307,6 +309,58 @@ def table2_readings(t) -> pd.DataFrame:
     }).rename_axis("true value of")
 
 
+def draws_experts_frame(summaries: list[dict]) -> pd.DataFrame:
+    """Per draw: each expert's own-track return beside its track's reference, whether the
+    acceptance rule passed it and after how many PPO runs, and the trap in both readings."""
+    yes = {True: "yes", False: "no"}
+    rows = {}
+    for s in summaries:
+        r = {}
+        for u, e in s["experts"].items():
+            track = TRACK_NAMES[int(u)]
+            ref = "" if e["reference"] is None else f" (reference {figures(e['reference'])})"
+            r[f"{track} expert: V on its track"] = figures(e["own_track_return"]) + ref
+            r[f"{track} expert: accepted, runs"] = f"{yes[e['accepted']]}, {e['runs_needed']}"
+        r["trap, experts' reading"] = yes[s["trap"]["experts"]]
+        r["trap, clones' reading"] = yes[s["trap"]["clones"]]
+        rows[s["seed"]] = r
+    return pd.DataFrame(rows).T.rename_axis("pipeline seed")
+
+
+DRAW_TABLE2 = {"E[V|mu_k]": "E[V | μ]", "E[V|do(expert)]": "E[V | do(μ)], experts",
+               "E[V|do(mu_k)]": "E[V | do(μ)], clones", "l_k": "l", "h_k eq. (4)": "h, eq. (4)"}
+"""the Table 2 values that the draws chapter sets beside the paper's, with their labels"""
+
+
+def draws_table2_frame(pooled: dict) -> pd.DataFrame:
+    """Table 2 over the draws: per arm and value, each draw's number, the median and the
+    spread (standard deviation) over draws, and the paper's."""
+    rows = {}
+    for key, v in pooled["table2"].items():
+        a, q = key.split(" ", 1)
+        name = f"{arm(int(a.split('_')[1]))}: {DRAW_TABLE2[q]}"
+        rows[name] = {**{f"seed {s}": figures(x) for s, x in zip(pooled["seeds"], v["per_draw"])},
+                      "median": figures(v["median"]), "spread (sd)": figures(v["sd"], 2), "paper": figures(v["paper"])}
+    return pd.DataFrame(rows).T
+
+
+def draws_claims_frame(pooled: dict) -> pd.DataFrame:
+    """Each claim pooled over draws (the draw as the unit): the mean effect with its 95% t
+    interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds on
+    its own trials, and the within-draw intervals' widths beside the between-draw spread."""
+    rows = {}
+    for name, c in pooled["claims"].items():
+        widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
+        rows[name] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
+                      "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
+                      ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
+                      "verdict over draws": c["verdict"],
+                      "holds in draws": f"{c['holds_in']} of {c['draws']}",
+                      "spread between draws (sd)": figures(float(np.std(c["per_draw"], ddof=1)) if c["draws"] > 1 else 0.0, 2),
+                      "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—"}
+    return pd.DataFrame(rows).T
+
+
 def costs_frame(inventory: list[dict]) -> pd.DataFrame:
     """The artifact cache's inventory (:func:`companion.pipeline.artifacts.inventory`) per
     stage: results, compute time, size on disk and the machines that built them."""
@@ -455,9 +509,10 @@ def ppo_settings_frame(ppo_kwargs: dict, policy_kwargs: dict, gamma: float, n_en
                           f"{' x '.join(map(str, widths))}" for part, widths in v.items())
         rows[f"network ({k})"] = v if isinstance(v, str) else _value(v)
     rows["PPO steps per run, straight / curved"] = " / ".join(_value(x) for x in budget.timesteps)
-    rows["PPO runs per expert, straight / curved"] = " / ".join(_value(x) for x in budget.runs)
-    rows["PPO seeds, straight / curved"] = " / ".join(
-        ", ".join(str(run_seed(budget, u, j)) for j in range(n)) for u, n in enumerate(budget.runs))
+    rows["most PPO runs per expert, straight / curved"] = " / ".join(_value(x) for x in budget.max_runs)
+    rows["PPO seed of run j"] = f"{budget.seed} + j"
+    rows["acceptance: finish rate on its own track at least"] = f"{budget.min_finish_rate:.0%}"
+    rows["acceptance: mean return at most this far below the track's reference"] = _value(budget.margin)
     return pd.DataFrame({"value": rows}).rename_axis(None)
 
 

@@ -39,10 +39,27 @@ def pin() -> None:
         os.environ.setdefault(key, value)
 
 
+def cpu() -> dict[str, str]:
+    """The CPU's vendor and the widest vector extension it offers (``avx512``, ``avx2``,
+    ``avx`` or ``none``), read from ``/proc/cpuinfo`` (``unknown`` elsewhere). MKL, left
+    unpinned (:data:`PINS`), picks its kernels by these, so they are part of the
+    fingerprint: an Intel CPU with AVX-512 trains other experts than an AMD one with AVX2."""
+    try:
+        text = open("/proc/cpuinfo").read()
+    except OSError:
+        return {"cpu_vendor": "unknown", "cpu_isa": "unknown"}
+    first = text.split("\n\n")[0]   # the first processor's entry
+    fields = {k.strip(): v.strip() for k, v in (line.split(":", 1) for line in first.splitlines() if ":" in line)}
+    flags, vendor = set(fields.get("flags", "").split()), fields.get("vendor_id", "unknown")
+    isa = next((name for name, flag in (("avx512", "avx512f"), ("avx2", "avx2"), ("avx", "avx")) if flag in flags),
+               "none")
+    return {"cpu_vendor": vendor, "cpu_isa": isa}
+
+
 def fingerprint() -> dict[str, str]:
     """The code paths this process actually uses: PyTorch's CPU capability, the MKL branch,
-    OpenBLAS's core type, the CPU and the library versions. Two runs with equal
-    fingerprints and equal code are expected to give bit-identical numbers."""
+    OpenBLAS's core type, the CPU (:func:`cpu`) and the library versions. Two runs with
+    equal fingerprints and equal code are expected to give bit-identical numbers."""
     import numpy as np
     import torch
     from threadpoolctl import threadpool_info
@@ -51,4 +68,4 @@ def fingerprint() -> dict[str, str]:
     return {"torch": torch.__version__, "torch_cpu": torch.backends.cpu.get_cpu_capability(),
             "mkl_cbwr": os.environ.get("MKL_CBWR", "unset"),
             "openblas": ",".join(sorted({str(i.get("architecture")) for i in blas})) or "none",
-            "numpy": np.__version__, "machine": platform.machine()}
+            "numpy": np.__version__, "machine": platform.machine(), **cpu()}

@@ -119,13 +119,14 @@ JOBS_VAR = "COMPANION_JOBS"
 
 def jobs(n: int | None = None) -> int:
     """Worker processes for independent work (expert runs, trials, oracle candidates):
-    ``n`` if given, else ``$COMPANION_JOBS``, else 2 (this machine's cores) or fewer if
-    the machine has fewer. Each process uses one torch thread, so results do not
-    depend on it."""
+    ``n`` if given, else ``$COMPANION_JOBS``, else the cores this process may run on
+    (each caller caps it by the work it has). Each process uses one torch thread, so
+    results do not depend on it."""
     if n is None:
         raw = os.environ.get(JOBS_VAR, "").strip()
         try:
-            n = int(raw) if raw else min(2, os.cpu_count() or 1)
+            n = int(raw) if raw else len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+                else (os.cpu_count() or 1)
         except ValueError:
             raise ValueError(f"{JOBS_VAR}={raw!r} is not an integer") from None
     if n < 1:

@@ -19,6 +19,7 @@ clone this distribution are then evaluated the same way (see :mod:`companion.rac
 
 from __future__ import annotations
 
+import itertools
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,45 +35,44 @@ from tqdm.auto import tqdm
 
 from companion.pipeline import artifacts, profiles
 from companion.racing.env import ENV_ID, P_STRAIGHT
-from companion.racing.rollout import simulate, task_gamma
+from companion.racing import drivers
+from companion.racing.rollout import episode_seed, run, simulate, task_gamma
 
 
 @dataclass(frozen=True)
 class ExpertBudget:
-    """What the expert stage spends under one profile."""
+    """What the expert stage spends under one profile, and the rule that accepts an expert.
+
+    An expert is accepted on its own track alone, by a rule fixed before any run: it
+    finishes at least ``min_finish_rate`` of ``eval_episodes`` episodes, and its mean
+    return there is at most ``margin`` below the track's reference, the best scripted
+    driver that knows the track (:func:`track_references`). PPO runs are trained with
+    seeds ``seed, seed + 1, ...``; the expert is the first run that the rule accepts, up to
+    ``max_runs``. No run is chosen by what it leads to downstream (Table 2, the trap)."""
 
     timesteps: tuple[int, int]
-    """PPO environment steps for the expert of context 0 (straight) and 1 (curved)"""
-    runs: tuple[int, int]
-    """PPO runs per expert, PPO seeds ``seed + first_run[u], seed + first_run[u] + 1, ...``;
-    the expert is the reliable run (and, where ``cautious``, safe on the other track too)
-    with the best mean return on its own track"""
+    """PPO environment steps of each run, for the expert of context 0 (straight) and 1 (curved)"""
+    max_runs: tuple[int, int]
+    """the most PPO runs per expert; if none is accepted, the expert is the run with the
+    best mean return on its own track, and it is reported as not accepted"""
     eval_episodes: int
-    """episodes on its own track that decide whether an expert is reliable"""
+    """episodes on its own track that judge a run"""
     min_finish_rate: float
-    """share of those episodes that must reach the finish line (else ExpertUnreliable)"""
+    """share of those episodes that must reach the finish line"""
+    margin: float
+    """how far below its track's reference a run's mean return may lie (return units)"""
     n_episodes: int
     """expert episodes in the dataset tau_D (the paper: 300)"""
     seed: int = 0
     """seed of PPO, of the context draws and of the dataset's rollouts"""
-    cautious: tuple[bool, bool] = (False, True)
-    first_run: tuple[int, int] = (0, 0)
-    """per expert, the PPO seed (less ``seed``) of its first run: a budget can leave out
-    the runs of low seeds that are never chosen (see :data:`BUDGETS`)"""
-    """per context, whether its expert must also finish the *other* track: the paper's
-    cautious driver of the hard context (Sec. 3.1: "driving cautiously or aggressively").
-    A curved-track run that has learnt the curved track's bends by heart and crashes on
-    the straight one is a different expert from the paper's, and is not chosen."""
 
     def __post_init__(self):
         if len(self.timesteps) != 2 or min(self.timesteps) < 1:
             raise ValueError(f"timesteps={self.timesteps} must be two positive step counts")
-        if len(self.cautious) != 2 or not all(isinstance(c, bool) for c in self.cautious):
-            raise ValueError(f"cautious={self.cautious} must be two booleans, one per context")
-        if len(self.runs) != 2 or min(self.runs) < 1:
-            raise ValueError(f"runs={self.runs} must be two positive numbers of PPO runs")
-        if len(self.first_run) != 2 or not all(isinstance(f, int) and f >= 0 for f in self.first_run):
-            raise ValueError(f"first_run={self.first_run} must be two seeds >= 0, one per expert")
+        if len(self.max_runs) != 2 or min(self.max_runs) < 1:
+            raise ValueError(f"max_runs={self.max_runs} must be two positive numbers of PPO runs")
+        if not self.margin >= 0:
+            raise ValueError(f"margin={self.margin} must be >= 0")
         if self.eval_episodes < 1:
             raise ValueError(f"eval_episodes={self.eval_episodes} must be >= 1")
         if not 0.0 <= self.min_finish_rate <= 1.0:
@@ -82,17 +82,19 @@ class ExpertBudget:
 
 
 BUDGETS = {
-    "ci": ExpertBudget(timesteps=(49_152, 196_608), runs=(1, 2), eval_episodes=40, min_finish_rate=0.95,
-                       n_episodes=120, first_run=(0, 2)),
-    "full": ExpertBudget(timesteps=(98_304, 327_680), runs=(2, 2), eval_episodes=200, min_finish_rate=0.95,
-                         n_episodes=300, first_run=(0, 1)),
+    "ci": ExpertBudget(timesteps=(49_152, 196_608), max_runs=(1, 2), eval_episodes=40, min_finish_rate=0.95,
+                       margin=0.15, n_episodes=120),
+    "full": ExpertBudget(timesteps=(98_304, 327_680), max_runs=(4, 6), eval_episodes=200, min_finish_rate=0.95,
+                         margin=0.05, n_episodes=300),
 }
-# Each budget trains its runs in two processes, the long curved-track runs first, so the stage
-# lasts about one curved run plus one straight run. The curved-track runs start above seed 0
-# to keep within the book's and the tests' time budgets: in the builds on this machine that
-# trained curved seeds 0-2 (full) and 0-3 (ci), seed 2 was chosen both times, so leaving out
-# seeds 0 (full) and 0-1 (ci) changes no expert and nothing downstream; with one more curved
-# run each process would train two of them back to back, about 1.5 times as long.
+"""The full profile's margin, 0.05, is a tenth of the straight track's reference return;
+the ci profile's experts train a third as long and are held to a looser 0.15."""
+
+TUNING_SEED = 70_000
+"""first reset seed of the episodes on which the curved track's reference driver is tuned"""
+CURVED_GRID = {"v_target": (0.75, 1.0, 1.25), "balance": (0.04, 0.08, 0.12)}
+"""the wall followers (:func:`companion.racing.drivers.wall_follower`) tried as the
+curved track's reference"""
 
 N_ENVS = 8
 """environment copies per PPO rollout (a DummyVecEnv: one process, one torch thread)"""
@@ -199,19 +201,73 @@ class Experts:
     """per context, the same report for every PPO run (the chosen one included)"""
     run_curves: dict[int, list[np.ndarray]]
     chosen: dict[int, int]
-    """per context, the index of the chosen run in ``runs``"""
+    """per context, the index of the chosen run in ``runs`` (the first accepted one)"""
+    references: dict[int, dict | None]
+    """per context, the track's reference driver and its mean return (:func:`track_references`)"""
+
+    def accepted(self, u: int) -> bool:
+        """Whether the expert of context ``u`` meets the acceptance rule (else no run did)."""
+        return accepted(self.report[u])
+
+    def runs_needed(self, u: int) -> int:
+        """How many PPO runs it took to find the expert of context ``u`` (its run's index + 1)."""
+        return self.chosen[u] + 1
 
 
 def run_seed(budget: ExpertBudget, u: int, j: int) -> int:
     """The PPO seed of run ``j`` of the expert for context ``u``."""
-    return budget.seed + budget.first_run[u] + j
+    return budget.seed + j
+
+
+def eval_seed(budget: ExpertBudget, u: int) -> int:
+    """The first reset seed of the episodes on its own track that judge the runs of expert ``u``."""
+    return budget.seed + 10_000 * (u + 1)
+
+
+def _driver_returns(driver, env_id: str, n: int, context: int, seed: int) -> np.ndarray:
+    """Returns of a scripted ``driver`` (observation -> action) on the episodes that
+    :func:`companion.racing.rollout.simulate` drives with the same ``seed`` and ``context``."""
+    envs = [gym.make(env_id, p_straight=P_STRAIGHT) for _ in range(min(16, n))]
+    starts = [(episode_seed(seed, e), {"context": int(context)}) for e in range(n)]
+    return run(envs, starts, lambda obs, ids: [driver(o) for o in obs], task_gamma(envs[0])).returns
+
+
+def track_references(budget: ExpertBudget, env_id: str = ENV_ID) -> dict[int, dict]:
+    """Per track, the best scripted driver that knows the track, scored on the episodes
+    that judge the experts' runs: the straight track's is
+    :func:`~companion.racing.drivers.straight_driver` (full speed ahead); the curved
+    track's is the best wall follower of :data:`CURVED_GRID`, tuned on other episodes
+    (:data:`TUNING_SEED`). Such a driver is context-aware by construction (it is picked
+    per track), as the paper's expert is. An environment without the racing track's
+    observations has no reference (None): its runs are judged by their finish rate alone."""
+    if env_id != ENV_ID:
+        return {0: None, 1: None}
+    tune = max(10, budget.eval_episodes // 4)
+    grid = [dict(zip(CURVED_GRID, v)) for v in itertools.product(*CURVED_GRID.values())]
+    tuned = max(grid, key=lambda g: float(_driver_returns(drivers.wall_follower(**g), env_id, tune, 1,
+                                                          TUNING_SEED).mean()))
+    out = {}
+    for u, (name, driver) in enumerate((("straight_driver", drivers.straight_driver),
+                                        (f"wall_follower({', '.join(f'{k}={v:g}' for k, v in tuned.items())})",
+                                         drivers.wall_follower(**tuned)))):
+        r = _driver_returns(driver, env_id, budget.eval_episodes, u, eval_seed(budget, u))
+        out[u] = {"driver": name, "mean_return": float(r.mean())}
+    return out
+
+
+def accepted(rep: dict) -> bool:
+    """The acceptance rule of :class:`ExpertBudget` on a run's report."""
+    ok = rep["finish_rate"] >= rep["threshold"]
+    return bool(ok and (rep["reference"] is None or rep["mean_return"] >= rep["reference"] - rep["margin"]))
 
 
 def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool):
+    refs = {}
+
     def one(u: int, j: int, folder: Path) -> None:
         model, curve = train_expert(u, budget.timesteps[u], run_seed(budget, u, j), env_id, progress=progress)
         ev, greedy = (simulate(model.policy, env_id, budget.eval_episodes, context=u, sample=sample,
-                               seed=budget.seed + 10_000 * (u + 1)) for sample in (True, False))
+                               seed=eval_seed(budget, u)) for sample in (True, False))
         other = simulate(model.policy, env_id, budget.eval_episodes, context=1 - u,
                          seed=budget.seed + 10_000 * (u + 1) + 5_000)
         model.save(folder / f"expert_{u}_{j}.zip")
@@ -222,25 +278,32 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
             "threshold": budget.min_finish_rate, "greedy_finish_rate": float(greedy.finished.mean()),
             "greedy_mean_return": float(greedy.returns.mean()), "greedy_mean_steps": float(greedy.lengths.mean()),
             "other_finish_rate": float(other.finished.mean()), "other_mean_return": float(other.returns.mean()),
-            "cautious": bool(budget.cautious[u])}))
+            "reference": None if refs[u] is None else refs[u]["mean_return"], "margin": budget.margin}))
 
     def build(folder: Path) -> None:
-        # the longest runs first, so that the short ones fill the processes at the end
-        runs = sorted(((u, j) for u in (0, 1) for j in range(budget.runs[u])), key=lambda r: -budget.timesteps[r[0]])
-        Parallel(n_jobs=profiles.jobs(jobs))(delayed(one)(u, j, folder) for u, j in runs)
-        choice = {}
-        for u in (0, 1):   # the reliable run with the best return on its own track (else the most reliable)
-            reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(budget.runs[u])]
-            choice[u] = max(range(len(reps)), key=lambda j: (_acceptable(reps[j]), reps[j]["mean_return"],
-                                                             reps[j]["finish_rate"]))
+        refs.update(track_references(budget, env_id))
+        (folder / "references.json").write_text(json.dumps(refs))
+        n_jobs, trained, choice = profiles.jobs(jobs), {0: 0, 1: 0}, {}
+        while len(choice) < 2:
+            # the next runs of each expert still without an accepted run, the longest first, so
+            # that the short ones fill the processes at the end; which run is chosen does not
+            # depend on how many run at once (the first accepted seed)
+            open_ = [u for u in (0, 1) if u not in choice]
+            per = max(1, n_jobs // len(open_))
+            batch = [(u, j) for u in open_ for j in range(trained[u], min(trained[u] + per, budget.max_runs[u]))]
+            batch.sort(key=lambda r: (-budget.timesteps[r[0]], r[1]))
+            Parallel(n_jobs=min(n_jobs, len(batch)))(delayed(one)(u, j, folder) for u, j in batch)
+            for u in open_:
+                trained[u] = max([trained[u]] + [j + 1 for v, j in batch if v == u])
+                reps = [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(trained[u])]
+                ok = [j for j, r in enumerate(reps) if accepted(r)]
+                if ok:
+                    choice[u] = ok[0]
+                elif trained[u] >= budget.max_runs[u]:   # none accepted: the best on its own track
+                    choice[u] = max(range(len(reps)), key=lambda j: (reps[j]["finish_rate"] >= reps[j]["threshold"],
+                                                                     reps[j]["mean_return"]))
         (folder / "choice.json").write_text(json.dumps(choice))
     return build
-
-
-def _acceptable(rep: dict) -> bool:
-    """A run can be the expert: it finishes its own track often enough, and the other
-    track too if its context's expert must be cautious."""
-    return rep["finish_rate"] >= rep["threshold"] and (not rep["cautious"] or rep["other_finish_rate"] >= rep["threshold"])
 
 
 def _load_experts(folder: Path) -> Experts:
@@ -248,9 +311,11 @@ def _load_experts(folder: Path) -> Experts:
     n = {u: len(list(folder.glob(f"report_{u}_*.json"))) for u in (0, 1)}
     runs = {u: [json.loads((folder / f"report_{u}_{j}.json").read_text()) for j in range(n[u])] for u in (0, 1)}
     curves = {u: [np.load(folder / f"curve_{u}_{j}.npy") for j in range(n[u])] for u in (0, 1)}
+    refs = {int(u): r for u, r in json.loads((folder / "references.json").read_text()).items()}
     return Experts(models={u: PPO.load(folder / f"expert_{u}_{choice[u]}.zip", device="cpu") for u in (0, 1)},
                    curves={u: curves[u][choice[u]] for u in (0, 1)},
-                   report={u: runs[u][choice[u]] for u in (0, 1)}, runs=runs, run_curves=curves, chosen=choice)
+                   report={u: runs[u][choice[u]] for u in (0, 1)}, runs=runs, run_curves=curves, chosen=choice,
+                   references=refs)
 
 
 def expert_bundle(config: profiles.Config | str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
@@ -263,13 +328,8 @@ def expert_bundle(config: profiles.Config | str | None = None, *, budget: Expert
         if rep["finish_rate"] < rep["threshold"]:
             raise ExpertUnreliable(
                 f"expert for context U={u} finished {rep['finish_rate']:.1%} of {rep['episodes']} episodes on "
-                f"its own track, below the threshold {rep['threshold']:.0%}, in the best of {budget.runs[u]} "
-                f"PPO run(s) of {budget.timesteps[u]} steps")
-        if not _acceptable(rep):
-            raise ExpertUnreliable(
-                f"expert for context U={u} must be cautious but finished {rep['other_finish_rate']:.1%} of "
-                f"{rep['episodes']} episodes on the other track, below {rep['threshold']:.0%}, in the best of "
-                f"{budget.runs[u]} PPO run(s) of {budget.timesteps[u]} steps")
+                f"its own track, below the threshold {rep['threshold']:.0%}, in the best of "
+                f"{len(bundle.runs[u])} PPO run(s) of {budget.timesteps[u]} steps")
     return bundle
 
 

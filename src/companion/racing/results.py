@@ -16,6 +16,7 @@ import pandas as pd
 
 from companion import stats as cl
 from companion.stats import mean_ci
+from companion.pipeline import numerics
 from companion.pipeline.display import show_progress
 from companion.racing.ceiling import reference_line, references
 from companion.racing.oracle import load_oracle
@@ -181,6 +182,31 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
                           np.asarray(ref["basis_values"], float), float(ref["di_value"]),
                           ref.get("by_context"), line_value=None if line is None else float(line[1]),
                           line_name="oracle" if line is None else line[0])
+
+
+def headline(t, result: TransferResult) -> dict:
+    """The headline numbers of one draw, as the reference file (:mod:`companion.book.reference`)
+    and the draws (:mod:`companion.studies.draws`) store them: Table 2 (a
+    :class:`companion.racing.table2.Table2`), the oracle and start values, each method's
+    statistics and every claim with all its fields."""
+    arms = {f"mu_{k}": {"P(mu_k)": float(t.p[k]), "E[V|mu_k]": float(t.empirical_mean[k]),
+                        "E[V|do(mu_k)]": float(t.true_value[k]), "E[V|do(expert)]": float(t.expert_value[k]),
+                        "l_k": float(t.lower[k]), "h_k eq. (4)": float(t.upper[k]), "h_k eq. (3)": float(t.upper3[k])}
+            for k in range(len(t.p))}
+    table = result.table()
+    stats = {}
+    for m in table.index:
+        for col in table.columns:
+            if col.endswith((" lo", " hi")) or not np.isfinite(table.loc[m, col]):
+                continue
+            lo, hi = table.loc[m].get(f"{col} lo", np.nan), table.loc[m].get(f"{col} hi", np.nan)
+            stats[f"{m}: {col}"] = {"value": float(table.loc[m, col]),
+                                    "half_width": float((hi - lo) / 2) if np.isfinite(lo) else None}
+    claims = {c.pop("name"): c for c in cl.to_json(result.claim_list())}   # every Claim field
+    return {"profile": result.profile, "trials": result.trials, "episodes": result.episodes,
+            "numerics": numerics.fingerprint(), "table2": arms,
+            "oracle_value": result.oracle_value, "basis_values": result.basis_values.tolist(),
+            "transfer": stats, "claims": claims}
 
 
 def run_experiment(config: profiles.Config | str | None = None, jobs: int | None = None, scheduler: str | None = None,

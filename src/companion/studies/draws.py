@@ -1,0 +1,191 @@
+"""Draws: the racing chain rerun under several pipeline seeds, and what survives them.
+
+A draw is one run of the whole racing chain (experts, tau_D, basis policies, Table 2, the
+oracle and the learner's ceiling, the transfer trials) under one pipeline seed
+(:class:`companion.pipeline.profiles.Config`). PPO amplifies the last bit of rounding, so
+another seed, or another CPU, is another draw; a result of the method holds across draws,
+a result of one draw need not. :func:`draw` summarises one draw (every stage is cached
+under its seed, so a second call only loads); :func:`pooled` sets the draws side by side.
+
+Pooling treats the draw as the unit. The trials of one draw share its experts and basis
+policies, so they are not independent across draws: each draw contributes one number per
+claim (its mean over its trials, the estimate it reports), and the pooled test is a
+one-sample t test of those numbers against the claim's threshold (the summary-statistics
+approach to trials nested in draws). Holm's correction runs over each list of claims
+(statsmodels' ``multipletests``), and the count of draws in which a claim holds on its own
+trials is given beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats as scipy_stats
+from statsmodels.stats.multitest import multipletests
+
+from companion import stats
+from companion.paper import PAPER_TABLE2
+from companion.pipeline import numerics, profiles
+from companion.pipeline.artifacts import REPO
+from companion.pipeline.display import show_progress
+from companion.racing import experts
+from companion.racing.results import headline, run_experiment
+from companion.racing.table2 import table2
+
+@dataclass(frozen=True)
+class DrawsBudget:
+    """The draws the book sets side by side under one profile."""
+
+    seeds: tuple[int, ...]
+    """the pipeline seeds (0 is the draw the rest of the book shows)"""
+    live: bool
+    """computed when the chapter runs (else read from ``results/draws-<profile>.json``,
+    which ``make draws`` writes: five full draws take about an hour here)"""
+
+
+BUDGETS = {"ci": DrawsBudget(seeds=(0, 1, 2), live=True), "full": DrawsBudget(seeds=(0, 1, 2, 3, 4), live=False)}
+
+READINGS = {"experts": "expert_value", "clones": "true_value"}
+"""the two readings of Table 2's true value: the experts run without their context (the
+paper's) and their clones, the basis policies the learner deploys"""
+
+
+def trap(t, reading: str) -> bool:
+    """The paper's trap in one reading of Table 2: the arm whose records look best is not
+    the arm with the highest true value."""
+    return int(np.argmax(t.empirical_mean)) != int(np.argmax(getattr(t, READINGS[reading])))
+
+
+def draw(config: profiles.Config | str | None = None, progress: bool | None = None) -> dict:
+    """One draw's summary: its experts (accepted or not, and after how many runs), Table 2
+    in both readings, the trap in each, the oracle and the reference line, and the
+    headline results with every claim (:func:`companion.racing.results.headline`)."""
+    config, progress = profiles.resolve(config), show_progress(progress)
+    bundle = experts.expert_bundle(config, progress=progress)
+    t = table2(config, progress=progress)
+    result = run_experiment(config, progress=progress, sensitivity_study=False)
+    return {"seed": config.seed, "profile": config.profile, "numerics": numerics.fingerprint(),
+            "experts": {str(u): {"accepted": bundle.accepted(u), "runs_needed": bundle.runs_needed(u),
+                                 "own_track_return": bundle.report[u]["mean_return"],
+                                 "reference": bundle.report[u]["reference"],
+                                 "finish_rate": bundle.report[u]["finish_rate"]} for u in (0, 1)},
+            "trap": {r: trap(t, r) for r in READINGS},
+            "reference_line": {"name": result.line_name, "value": result.line},
+            "headline": headline(t, result)}
+
+
+def draws(config: profiles.Config | str | None = None, seeds: Sequence[int] = (0, 1, 2, 3, 4),
+          scheduler: str | None = None, progress: bool | None = None) -> list[dict]:
+    """:func:`draw` for each pipeline seed, one after the other (each draw's stages use the
+    machine's processes), or as tasks of the dask.distributed ``scheduler``."""
+    config = profiles.resolve(config)
+    configs = [profiles.Config(config.profile, int(s)) for s in seeds]
+    if not configs:
+        raise ValueError("seeds is empty: give at least one pipeline seed")
+    if scheduler:
+        from dask.distributed import Client
+
+        with Client(scheduler) as client:
+            return client.gather([client.submit(draw, c, False, pure=False) for c in configs])
+    return [draw(c, progress) for c in configs]
+
+
+def file(config: profiles.Config | str | None = None) -> Path:
+    """``results/draws-<profile>.json`` in the repository."""
+    return REPO / "results" / f"draws-{profiles.resolve(config).profile}.json"
+
+
+def _same(a: dict, b: dict) -> bool:
+    return json.dumps(a, sort_keys=True, default=repr) == json.dumps(json.loads(json.dumps(b, default=repr)),
+                                                                       sort_keys=True, default=repr)
+
+
+def for_book(config: profiles.Config | str | None = None, progress: bool | None = None) -> dict:
+    """The draws of the profile's :data:`BUDGETS`, as the draws chapter shows them:
+    ``{"source", "summaries", "pooled", "provenance"}``. Live draws are computed (cached
+    stages); otherwise they are read from :func:`file`, and only if its draw of this
+    build's pipeline seed equals this build exactly (``source`` ``"file"``). A file made by
+    other code or on another machine is ``"stale"``, a missing one ``"missing"``; neither
+    is shown as this build's."""
+    config = profiles.resolve(config)
+    b = config.budget(BUDGETS)
+    if b.live:
+        summaries = draws(config, b.seeds, progress=progress)
+        return {"source": "computed", "summaries": summaries, "pooled": pooled(summaries), "provenance": None}
+    path = file(config)
+    if not path.exists():
+        return {"source": "missing", "summaries": [], "pooled": None, "provenance": None, "path": str(path)}
+    doc = json.loads(path.read_text())
+    mine = [d for d in doc["draws"] if d["seed"] == config.seed]
+    fresh = draw(config, progress)
+    if not mine or not _same(mine[0]["headline"], fresh["headline"]):
+        return {"source": "stale", "summaries": [], "pooled": None, "provenance": doc.get("provenance"),
+                "path": str(path)}
+    return {"source": "file", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
+            "provenance": doc.get("provenance"), "path": str(path)}
+
+
+def _t_test(x: np.ndarray, threshold: float, side: str) -> tuple[float, float, float, float]:
+    """Mean, 95% t interval and two-sided p of ``x`` against ``threshold`` (NaN p for one draw)."""
+    m, lo, hi = stats.mean_ci(x)
+    if len(x) < 2 or np.std(x) == 0:
+        p = math.nan if len(x) < 2 else (0.0 if m != threshold else 1.0)
+    else:
+        p = float(scipy_stats.ttest_1samp(x, threshold).pvalue)
+    return m, lo, hi, p
+
+
+def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
+    """The draws side by side: Table 2 per reading (mean and spread of each value over the
+    draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
+    pooled with the draw as the unit (estimate, 95% t interval over draws, Holm-adjusted
+    p within its list, verdict) with the number of draws in which it holds on its own."""
+    if not summaries:
+        raise ValueError("no draws to pool")
+    n = len(summaries)
+    table = {}
+    for k in range(len(PAPER_TABLE2["empirical_mean"])):
+        arm = f"mu_{k}"
+        rows = [s["headline"]["table2"][arm] for s in summaries]
+        for key, paper in (("E[V|mu_k]", PAPER_TABLE2["empirical_mean"][k]),
+                           ("E[V|do(expert)]", PAPER_TABLE2["true_value"][k]),
+                           ("E[V|do(mu_k)]", PAPER_TABLE2["true_value"][k]),
+                           ("l_k", PAPER_TABLE2["lower"][k]), ("h_k eq. (4)", PAPER_TABLE2["upper"][k])):
+            v = np.array([r[key] for r in rows])
+            table[f"{arm} {key}"] = {"per_draw": v.tolist(), "mean": float(v.mean()), "median": float(np.median(v)),
+                                     "sd": float(v.std(ddof=1)) if n > 1 else 0.0, "paper": float(paper)}
+    names = list(summaries[0]["headline"]["claims"])
+    claims = {}
+    for name in names:
+        per = [s["headline"]["claims"][name] for s in summaries]
+        c0 = per[0]
+        x = np.array([c["estimate"] for c in per], float)
+        m, lo, hi, p = _t_test(x, c0.get("threshold", 0.0), c0["side"])
+        claims[name] = {"statistic": c0["statistic"], "unit": c0.get("unit", ""), "side": c0["side"],
+                        "threshold": c0.get("threshold", 0.0), "list": c0.get("list", "paper"),
+                        "estimate": m, "lo": lo, "hi": hi, "p_value": p, "draws": n,
+                        "per_draw": x.tolist(), "within_draw": [(c["lo"], c["hi"]) for c in per],
+                        "verdicts": [c["verdict"] for c in per],
+                        "holds_in": sum(c["verdict"] == "holds" for c in per)}
+    for family in {c["list"] for c in claims.values()}:
+        members = [k for k, c in claims.items() if c["list"] == family and not math.isnan(c["p_value"])]
+        if members:
+            adjusted = multipletests([claims[k]["p_value"] for k in members], alpha=alpha, method="holm")[1]
+            for k, q in zip(members, adjusted):
+                claims[k]["holm_p"] = float(q)
+    for c in claims.values():
+        q = c.get("holm_p", math.nan)
+        on_side = c["estimate"] < c["threshold"] if c["side"] == "<0" else c["estimate"] > c["threshold"]
+        c["verdict"] = "not established" if not q < alpha else ("holds" if on_side else "refuted")
+    return {"draws": n, "seeds": [s["seed"] for s in summaries], "profile": summaries[0]["profile"],
+            "table2": table, "trap": {r: sum(s["trap"][r] for s in summaries) for r in READINGS},
+            "trap_with_accepted_experts": {r: sum(s["trap"][r] for s in summaries
+                                               if all(e["accepted"] for e in s["experts"].values()))
+                                           for r in READINGS},
+            "accepted": sum(all(e["accepted"] for e in s["experts"].values()) for s in summaries),
+            "claims": claims}
