@@ -31,6 +31,35 @@ return document.readyState === 'complete' && math && images;
 """
 
 
+ATTEMPTS = 3
+"""prints tried, each in a fresh browser, before make pdf gives up"""
+
+
+def _print(page: Path) -> bytes | None:
+    """The page printed to PDF (A4, backgrounds on) by a fresh headless Chromium, once
+    MathJax and the images are done; None if they are not done within 180 s."""
+    from selenium.webdriver.common.print_page_options import PrintOptions
+
+    with tempfile.TemporaryDirectory(prefix="chromium-") as home:
+        driver = new_driver(home)
+        try:
+            driver.set_page_load_timeout(600)
+            driver.set_script_timeout(600)
+            driver.command_executor.set_timeout(600)
+            driver.get(page.as_uri())
+            deadline = time.time() + 180
+            while not driver.execute_script(READY):
+                if time.time() > deadline:
+                    return None
+                time.sleep(0.5)
+            opts = PrintOptions()
+            opts.background = True
+            opts.page_width, opts.page_height = 21.0, 29.7  # A4, in cm
+            return base64.b64decode(driver.print_page(opts))
+        finally:
+            driver.quit()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 2:
@@ -40,24 +69,20 @@ def main(argv: list[str] | None = None) -> int:
     if not page.is_file():
         print(f"no page {page}: build it with jupyter-book build --builder singlehtml", file=sys.stderr)
         return 1
-    from selenium.webdriver.common.print_page_options import PrintOptions
+    from selenium.common.exceptions import TimeoutException
 
-    with tempfile.TemporaryDirectory(prefix="chromium-") as home:
-        driver = new_driver(home)
+    for attempt in range(1, ATTEMPTS + 1):
         try:
-            driver.get(page.as_uri())
-            deadline = time.time() + 180
-            while not driver.execute_script(READY):
-                if time.time() > deadline:
-                    print("the page did not finish typesetting within 180 s", file=sys.stderr)
-                    return 1
-                time.sleep(0.5)
-            opts = PrintOptions()
-            opts.background = True
-            opts.page_width, opts.page_height = 21.0, 29.7  # A4, in cm
-            pdf = base64.b64decode(driver.print_page(opts))
-        finally:
-            driver.quit()
+            pdf = _print(page)
+            break
+        except TimeoutException as err:   # Chromium's renderer can stall on a 140-page page
+            print(f"print attempt {attempt} of {ATTEMPTS} timed out ({err.msg.strip()}); "
+                  + ("trying again in a fresh browser" if attempt < ATTEMPTS else "giving up"), file=sys.stderr)
+    else:
+        return 1
+    if pdf is None:
+        print("the page did not finish typesetting within 180 s", file=sys.stderr)
+        return 1
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_bytes(pdf)
     print(f"{out}: {len(pdf) / 1e6:.1f} MB")
