@@ -22,6 +22,7 @@ exit code 1.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -29,7 +30,8 @@ from pathlib import Path
 
 import yaml
 
-from companion.pipeline.artifacts import REPO as ROOT
+ROOT = Path(__file__).resolve().parents[3]
+"""the repository root (this file is src/companion/book/chapters.py in it)"""
 
 
 def toc_order(toc: Path = ROOT / "_toc.yml") -> list[Path]:
@@ -96,7 +98,10 @@ def main(argv: list[str] | None = None) -> int:
     for batch in (first, last):
         if not batch:
             continue
-        with ProcessPoolExecutor(max_workers=max(1, min(args.jobs, len(batch) or 1))) as pool:
+        # spawned, not forked: a worker forked from this process could inherit the state of what it
+        # imported (a forked nbclient hung waiting for a kernel that had gone idle)
+        with ProcessPoolExecutor(max_workers=max(1, min(args.jobs, len(batch) or 1)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(run_one, str(p), args.cache, args.timeout) for p in batch]
             for f in as_completed(futures):
                 name, seconds, err = f.result()
