@@ -35,7 +35,7 @@ import pandas as pd
 
 from companion.pipeline import numerics
 from companion.pipeline.artifacts import REPO
-from companion.book.claims import summary
+from companion.book.claims import fmt, summary
 from companion.stats import Claim
 from companion.pipeline import profiles
 from companion.racing.results import headline as collect
@@ -215,8 +215,25 @@ def _claim(name: str, d: dict) -> Claim:
     return Claim(**fields)
 
 
-def readme_block(ref: dict) -> str:
-    """The README's list of claims, from a reference document (:func:`collect`)."""
+def draws_block(doc: dict) -> str:
+    """The README's summary of the draws (``results/draws-full.json``): the trap's count and,
+    per claim, the draws in which it holds and its verdict pooled over them."""
+    p = doc["pooled"]
+    lines = [f"Over {p['draws']} draws of the whole racing chain (pipeline seeds "
+             f"{', '.join(map(str, p['seeds']))}; chapter 11), with both experts accepted in "
+             f"{p['accepted']}: the paper's trap holds in {p['trap']['experts']} in the experts' reading and "
+             f"in {p['trap']['clones']} in the clones'. Each claim pooled with the draw as the unit "
+             "(one-sample t over the draws' estimates, Holm over the claims):", ""]
+    for name in sorted(p["claims"]):
+        c = p["claims"][name]
+        lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
+                     f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws [{fmt(c['lo'])}, {fmt(c['hi'])}]).")
+    return "\n".join(lines)
+
+
+def readme_block(ref: dict, draws_doc: dict | None = None) -> str:
+    """The README's list of claims, from a reference document (:func:`collect`), and the
+    draws' summary when there is a draws file (:func:`draws_block`)."""
     missing = [n for n, d in ref["claims"].items() if "statistic" not in d]
     if missing:
         raise ValueError(f"reference claims {missing} lack their fields: rewrite the file with "
@@ -225,7 +242,10 @@ def readme_block(ref: dict) -> str:
     head = (f"At the `{ref['profile']}` profile, {ref['trials']} paired trials of {ref['episodes']} "
             "episodes each, common random numbers across the methods. The 95% intervals are "
             "unadjusted; each verdict is Holm-corrected over the claims of the figure:")
-    return "\n".join([BEGIN, head, "", summary(sorted(claims, key=lambda c: c.name)), END])
+    parts = [BEGIN, head, "", summary(sorted(claims, key=lambda c: c.name))]
+    if draws_doc is not None:
+        parts += ["", draws_block(draws_doc)]
+    return "\n".join(parts + [END])
 
 
 def sync_readme(check: bool = False, readme: Path = README, reference: Path | None = None) -> bool:
@@ -236,8 +256,10 @@ def sync_readme(check: bool = False, readme: Path = README, reference: Path | No
     if text.count(BEGIN) != 1 or text.count(END) != 1:
         raise ValueError(f"{readme} must hold the claims block once, between {BEGIN!r} and {END!r}")
     ref = json.loads((reference or path("full")).read_text())
+    draws_file = draws_path("full")
+    draws_doc = json.loads(draws_file.read_text()) if reference is None and draws_file.exists() else None
     start, stop = text.index(BEGIN), text.index(END) + len(END)
-    new = text[:start] + readme_block(ref) + text[stop:]
+    new = text[:start] + readme_block(ref, draws_doc) + text[stop:]
     if new != text and not check:
         readme.write_text(new)
     return new == text
