@@ -11,9 +11,10 @@ Pooling treats the draw as the unit. The trials of one draw share its experts an
 policies, so they are not independent across draws: each draw contributes one number per
 claim (its mean over its trials, the estimate it reports), and the pooled test is a
 one-sample t test of those numbers against the claim's threshold (the summary-statistics
-approach to trials nested in draws). Holm's correction runs over each list of claims
-(statsmodels' ``multipletests``), and the count of draws in which a claim holds on its own
-trials is given beside it.
+approach to trials nested in draws), by the same rules as within a draw
+(:func:`companion.stats.one_sample_claim`, then :func:`companion.stats.adjust`: Holm over
+the claims, through statsmodels' ``multipletests``); the count of draws in which a claim
+holds on its own trials is given beside it.
 """
 
 from __future__ import annotations
@@ -25,8 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import stats as scipy_stats
-from statsmodels.stats.multitest import multipletests
 
 from companion import stats
 from companion.paper import PAPER_TABLE2
@@ -130,21 +129,23 @@ def for_book(config: profiles.Config | str | None = None, progress: bool | None 
             "provenance": doc.get("provenance"), "path": str(path)}
 
 
-def _t_test(x: np.ndarray, threshold: float, side: str) -> tuple[float, float, float, float]:
-    """Mean, 95% t interval and two-sided p of ``x`` against ``threshold`` (NaN p for one draw)."""
-    m, lo, hi = stats.mean_ci(x)
-    if len(x) < 2 or np.std(x) == 0:
-        p = math.nan if len(x) < 2 else (0.0 if m != threshold else 1.0)
-    else:
-        p = float(scipy_stats.ttest_1samp(x, threshold).pvalue)
-    return m, lo, hi, p
+def _over_draws(name: str, first: dict, x: np.ndarray) -> stats.Claim:
+    """Claim ``name`` tested on its per-draw estimates ``x`` (the draw as the unit) by the
+    within-draw rule :func:`companion.stats.one_sample_claim`; one draw is untested."""
+    threshold = first.get("threshold", 0.0)
+    if len(x) < 2:
+        return stats.Claim(name, first["statistic"], first["side"], float(x[0]), float(x[0]), float(x[0]),
+                           math.nan, 1, "one-sample t", unit=first.get("unit", ""), threshold=threshold)
+    return stats.one_sample_claim(name, first["statistic"], x, first["side"], threshold=threshold,
+                                  unit=first.get("unit", ""))
 
 
 def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
     """The draws side by side: Table 2 per reading (mean and spread of each value over the
     draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
     pooled with the draw as the unit (estimate, 95% t interval over draws, Holm-adjusted
-    p within its list, verdict) with the number of draws in which it holds on its own."""
+    p over the claims, verdict: :func:`companion.stats.adjust`) with the number of draws in
+    which it holds on its own."""
     if not summaries:
         raise ValueError("no draws to pool")
     n = len(summaries)
@@ -159,29 +160,17 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
             v = np.array([r[key] for r in rows])
             table[f"{arm} {key}"] = {"per_draw": v.tolist(), "mean": float(v.mean()), "median": float(np.median(v)),
                                      "sd": float(v.std(ddof=1)) if n > 1 else 0.0, "paper": float(paper)}
-    names = list(summaries[0]["headline"]["claims"])
+    per = {name: [s["headline"]["claims"][name] for s in summaries] for name in summaries[0]["headline"]["claims"]}
+    tested = stats.adjust([_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float))
+                           for name, cs in per.items()], alpha)
     claims = {}
-    for name in names:
-        per = [s["headline"]["claims"][name] for s in summaries]
-        c0 = per[0]
-        x = np.array([c["estimate"] for c in per], float)
-        m, lo, hi, p = _t_test(x, c0.get("threshold", 0.0), c0["side"])
-        claims[name] = {"statistic": c0["statistic"], "unit": c0.get("unit", ""), "side": c0["side"],
-                        "threshold": c0.get("threshold", 0.0), "list": c0.get("list", "paper"),
-                        "estimate": m, "lo": lo, "hi": hi, "p_value": p, "draws": n,
-                        "per_draw": x.tolist(), "within_draw": [(c["lo"], c["hi"]) for c in per],
-                        "verdicts": [c["verdict"] for c in per],
-                        "holds_in": sum(c["verdict"] == "holds" for c in per)}
-    for family in {c["list"] for c in claims.values()}:
-        members = [k for k, c in claims.items() if c["list"] == family and not math.isnan(c["p_value"])]
-        if members:
-            adjusted = multipletests([claims[k]["p_value"] for k in members], alpha=alpha, method="holm")[1]
-            for k, q in zip(members, adjusted):
-                claims[k]["holm_p"] = float(q)
-    for c in claims.values():
-        q = c.get("holm_p", math.nan)
-        on_side = c["estimate"] < c["threshold"] if c["side"] == "<0" else c["estimate"] > c["threshold"]
-        c["verdict"] = "not established" if not q < alpha else ("holds" if on_side else "refuted")
+    for c in tested:
+        cs = per[c.name]
+        claims[c.name] = {"statistic": c.statistic, "unit": c.unit, "side": c.side, "threshold": c.threshold,
+                          "estimate": c.estimate, "lo": c.lo, "hi": c.hi, "p_value": c.p_value, "holm_p": c.holm_p,
+                          "verdict": c.verdict, "draws": n, "per_draw": [x["estimate"] for x in cs],
+                          "within_draw": [(x["lo"], x["hi"]) for x in cs], "verdicts": [x["verdict"] for x in cs],
+                          "holds_in": sum(x["verdict"] == "holds" for x in cs)}
     return {"draws": n, "seeds": [s["seed"] for s in summaries], "profile": summaries[0]["profile"],
             "table2": table, "trap": {r: sum(s["trap"][r] for s in summaries) for r in READINGS},
             "trap_with_accepted_experts": {r: sum(s["trap"][r] for s in summaries
