@@ -198,7 +198,10 @@ def test_plot_transfer_and_plot_arm_choice():
     result = synthetic_result()
     for stacked in (False, True):
         fig = ptransfer.plot_transfer(result, stacked=stacked)
-        assert len(fig.axes) == 2 and all(ax.get_legend() is not None for ax in fig.axes)
+        # one legend for both panels (the same lines), and the start labels outside the data
+        assert len(fig.axes) == 2 and [ax.get_legend() is not None for ax in fig.axes] == [False, True]
+        labels = [t for t in fig.axes[1].texts if "at start" in t.get_text()]
+        assert len(labels) == len(result.basis_values) and all(t.xy[0] > 1 for t in labels)
         assert (fig.get_figwidth() <= 7) == stacked   # stacked: the width of the book's column
         # the output-policy panel draws each method's mean evaluation curve, in its colour and name
         right = fig.axes[1]

@@ -129,6 +129,38 @@ def test_memory_beats_memoryless():
     assert memory[0].mean() > memoryless[0].mean() + 0.1   # it sprints on the straight track
 
 
+def test_the_speed_clock_is_memoryless_and_sprints_the_straight_track():
+    """The speed clock decides from the current observation alone (a pure function: the
+    same observation, in any order and from any instance, gives the same action), and
+    with that it sprints on the straight track where the wall follower cannot."""
+    from companion.racing import memoryless
+    from companion.racing.rollout import rollout
+
+    ep = rollout(racing.make(), memoryless.speed_clock(), 11, context=0)
+    obs = ep.observations[:-1]
+    fresh = memoryless.speed_clock()
+    assert [fresh(o) for o in obs[::-1]][::-1] == list(ep.actions)
+    assert ep.finished and ep.observations[:, 1].max() == racing.V_MAX   # it reached full speed
+    clock = ceiling.driver_returns(lambda: memoryless.speed_clock(), 6, 500)
+    wall = ceiling.driver_returns(lambda: drivers.wall_follower(1.0, 0.12), 6, 500)
+    assert clock[0].mean() > wall[0].mean() + 0.1 and ceiling.P @ clock.mean(axis=1) > ceiling.P @ wall.mean(axis=1)
+    with pytest.raises(ValueError, match="dwell=5"):
+        memoryless.speed_clock(dwell=5)
+    with pytest.raises(ValueError, match="v_trigger=1.2"):
+        memoryless.speed_clock(v_trigger=1.2)
+
+
+def test_the_reference_line_stays_inside_the_learners_class():
+    """A driver with memory is context-unaware but outside Problem 1's class: never the line."""
+    refs = {"oracle (PPO, chapter 07)": {"value": 0.26}, "driver, speed clock": {"value": 0.33},
+            ceiling.WITH_MEMORY: {"value": 0.37}, "expert, sees U": {"value": 0.41}}
+    assert ceiling.reference_line(refs) == ("driver, speed clock", 0.33)
+    tuned = {"wall follower": {"tuning_value": 0.2}, "speed clock": {"tuning_value": 0.3}, "memory": {"tuning_value": 0.9}}
+    assert ceiling.best_memoryless(tuned) == "speed clock"
+    with pytest.raises(ValueError, match="memoryless"):
+        ceiling.reference_line({ceiling.WITH_MEMORY: {"value": 0.37}})
+
+
 def test_memory_resets_at_each_episode():
     d, env = drivers.memory_driver(v_start=1.0, d_switch=16.0), racing.make()
     first = evaluate(d, 0, 2, seed=7, env=env)        # one instance, two episodes in a row

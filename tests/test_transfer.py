@@ -188,6 +188,23 @@ def test_smooth_settle_and_ci():
     assert m == 2.0 and np.isclose(hi - m, 4.302652729911275 / np.sqrt(3))  # t_{0.975, 2} * sd / sqrt(n)
 
 
+def test_claims_come_in_two_lists_each_its_own_holm_family():
+    """The paper's claims and the book's own tests are adjusted apart: each list's Holm p
+    are those of that list alone, so adding a test of ours cannot weaken a paper's claim."""
+    from companion import paper, stats
+
+    res = synthetic_result()
+    lists = res.claim_lists()
+    assert tuple(lists) == results.FAMILIES
+    assert {c.name for c in lists[results.PAPER]} == set(paper.PAPER_CLAIMS)
+    for claims in lists.values():
+        tested = [c for c in claims if np.isfinite(c.p_value)]
+        assert np.allclose([c.holm_p for c in tested], stats.holm([c.p_value for c in tested]))
+    together = stats.adjust([c for cs in lists.values() for c in cs])   # what one family would give
+    assert any(a.holm_p < b.holm_p for a, b in zip(res.claim_list(), together) if np.isfinite(a.p_value))
+    assert [c.name for c in res.claim_list()] == [c.name for cs in lists.values() for c in cs]
+
+
 def test_result_table_claims_and_json():
     res = synthetic_result()
     table = res.table()

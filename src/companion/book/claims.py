@@ -8,7 +8,7 @@ sentence rebuilds no cached stage.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
@@ -17,6 +17,30 @@ from companion.stats import Claim, adjusted
 
 MISSING = "—"
 """what a table or sentence shows for a value that does not exist (no effect to detect)"""
+
+SOURCES = {
+    "fewer episodes than plain UCB": ("Sec. 4", "finds the best basis policy function much faster than MAB "
+                                      "without causal bounds"),
+    "fewer episodes than direct imitation": ("Sec. 4", "can find the optimal policy within much fewer episodes "
+                                             "compared to the other two methods"),
+    "less variance than plain UCB": ("Sec. 4", "enjoys the lowest training variance"),
+    "less variance than direct imitation": ("Sec. 4", "enjoys the lowest training variance"),
+    "beats direct imitation": ("abstract", "improves the learner's policy faster compared to existing imitation "
+                               "learning methods"),
+    "fewer episodes on the worse arm than plain UCB": ("Sec. 4", "This reduces the number of times the "
+                                                       "suboptimal basis policy function is explored."),
+}
+"""claim name -> (where, the words of :cite:`liu2021learning` that the claim tests), for
+every claim of the paper's list (``companion.racing.results.PAPER``)"""
+
+
+def source(name: str) -> str:
+    """The paper's words that claim ``name`` tests, quoted with their place; :data:`MISSING`
+    for a test of the book's own."""
+    if name not in SOURCES:
+        return MISSING
+    where, words = SOURCES[name]
+    return f"“{words}” ({where})"
 
 
 def fmt(x: float | None, digits: int = 3) -> str:
@@ -46,14 +70,36 @@ def frame(claims: Sequence[Claim]) -> pd.DataFrame:
     return pd.DataFrame.from_dict(rows, orient="index")
 
 
+def lists_frame(lists: Mapping[str, Sequence[Claim]]) -> pd.DataFrame:
+    """Two labelled lists in one table: rows (list, claim), the list's label saying that
+    it is its own Holm family, and for the paper's claims the words they test."""
+    parts = []
+    for label, claims in lists.items():
+        f = frame(claims)
+        f.insert(0, "the paper's words", [source(n) for n in f.index])
+        f.index = pd.MultiIndex.from_product([[f"{label} (Holm over these {len(f)})"], f.index],
+                                             names=["list", "claim"])
+        parts.append(f)
+    return pd.concat(parts)
+
+
+def lists_summary(lists: Mapping[str, Sequence[Claim]]) -> str:
+    """The two lists as Markdown: a bold label per list (its own Holm family), then its
+    bullets (:func:`summary`)."""
+    return "\n\n".join(f"**{label[:1].upper() + label[1:]}** (Holm over these {len(claims)}):\n\n{summary(claims)}"
+                        for label, claims in lists.items())
+
+
 def summary(claims: Sequence[Claim]) -> str:
-    """The claims as Markdown bullets, one sentence each."""
+    """The claims as Markdown bullets, one sentence each; a claim of the paper's list
+    quotes the words it tests (:data:`SOURCES`)."""
     lines = []
     for c in adjusted(claims):
+        said = f" The paper: {source(c.name)}." if c.name in SOURCES else ""
         vs = f" vs {fmt(c.threshold)}" if c.threshold else ""
         power = (f"~{fmt(c.trials_needed)} trials would detect it at 80% power"
                  if c.trials_needed is not None else "no effect to detect")
         lines.append(f"- *{c.name}*: **{c.verdict}** (`{c.statistic}` = {fmt(c.estimate)}"
                      f"{' ' + c.unit if c.unit else ''}{vs}, 95% interval [{fmt(c.lo)}, {fmt(c.hi)}], "
-                     f"{c.trials} trials, Holm p {p_relation(c.holm_p)}; {power}).")
+                     f"{c.trials} trials, Holm p {p_relation(c.holm_p)}; {power}).{said}")
     return "\n".join(lines)

@@ -95,7 +95,7 @@ def cmd_transfer(args) -> int:
     result = results.run_experiment(args.config, jobs=args.jobs, scheduler=args.scheduler)
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.precision", 3):
         print(result.table())
-        print(claims_report.frame(result.claim_list()))
+        print(claims_report.lists_frame(result.claim_lists()))
     if args.json:
         base = Path(args.json)
         figures = {"fig2b": plot_transfer, "arms": plot_arm_choice, "sensitivity": lambda r: plot_sensitivity(r.sens)}
@@ -143,6 +143,7 @@ def cmd_all(args) -> int:
              ("oracle", lambda: oracle.load_oracle(p, progress, args.jobs)),
              ("headroom", lambda: ceiling.references(p, progress=progress)),
              ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
+             ("line 6, long curves", lambda: search.long_curves(p, jobs=args.jobs, progress=progress)),
              ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress)),
              ("bandit map", lambda: studymap.bandit_map(p)),
              ("racing map", lambda: racemap.racing_map(p)),

@@ -35,7 +35,8 @@ import pandas as pd
 
 from companion.pipeline import numerics
 from companion.pipeline.artifacts import REPO
-from companion.book.claims import fmt, summary
+from companion.book.claims import fmt, lists_summary
+from companion.racing.results import FAMILIES, family
 from companion.stats import Claim
 from companion.pipeline import profiles
 from companion.racing.results import headline as collect
@@ -208,7 +209,7 @@ END = "<!-- claims: end -->"
 
 def _claim(name: str, d: dict) -> Claim:
     """A :class:`Claim` back from its JSON form (None marks an infinite bound or a NaN)."""
-    fields = dict(d, name=name)
+    fields = {k: v for k, v in d.items() if k != "list"} | {"name": name}
     for key, missing in (("lo", -np.inf), ("hi", np.inf), ("p_value", np.nan), ("holm_p", np.nan)):
         if fields.get(key) is None:
             fields[key] = missing
@@ -223,11 +224,15 @@ def draws_block(doc: dict) -> str:
              f"{', '.join(map(str, p['seeds']))}; chapter 11), with both experts accepted in "
              f"{p['accepted']}: the paper's trap holds in {p['trap']['experts']} in the experts' reading and "
              f"in {p['trap']['clones']} in the clones'. Each claim pooled with the draw as the unit "
-             "(one-sample t over the draws' estimates, Holm over the claims):", ""]
-    for name in sorted(p["claims"]):
-        c = p["claims"][name]
-        lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
-                     f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws [{fmt(c['lo'])}, {fmt(c['hi'])}]).")
+             "(one-sample t over the draws' estimates, Holm within each list):"]
+    for label in FAMILIES:
+        names = sorted(n for n in p["claims"] if family(n) == label)
+        lines += ["", f"{label[:1].upper() + label[1:]} (Holm over these {len(names)}):", ""]
+        for name in names:
+            c = p["claims"][name]
+            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
+                         f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
+                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]).")
     return "\n".join(lines)
 
 
@@ -238,11 +243,12 @@ def readme_block(ref: dict, draws_doc: dict | None = None) -> str:
     if missing:
         raise ValueError(f"reference claims {missing} lack their fields: rewrite the file with "
                          "python -m companion check --profile full --update")
-    claims = [_claim(n, d) for n, d in ref["claims"].items()]
+    claims = [_claim(n, d) for n, d in sorted(ref["claims"].items())]
     head = (f"At the `{ref['profile']}` profile, {ref['trials']} paired trials of {ref['episodes']} "
             "episodes each, common random numbers across the methods. The 95% intervals are "
-            "unadjusted; each verdict is Holm-corrected over the claims of the figure:")
-    parts = [BEGIN, head, "", summary(sorted(claims, key=lambda c: c.name))]
+            "unadjusted; each verdict is Holm-corrected within its list, the paper's claims "
+            "apart from the book's own tests:")
+    parts = [BEGIN, head, "", lists_summary({f: [c for c in claims if family(c.name) == f] for f in FAMILIES})]
     if draws_doc is not None:
         parts += ["", draws_block(draws_doc)]
     return "\n".join(parts + [END])

@@ -53,15 +53,19 @@ def table2_rows(t) -> list[dict]:
 
 
 def claim_rows(result) -> list[dict]:
-    """Figure 2b: each of the paper's claims, and our verdict on it (three states, Holm)."""
-    claims = {c.name: c for c in result.claim_list()}
+    """Figure 2b in two lists, each its own Holm family: each of the paper's claims with
+    our verdict on it, then the book's own tests (three states)."""
+    lists = result.claim_lists()
     rows = []
-    for key, text in PAPER_CLAIMS.items():
-        c = claims[key]
-        rows.append({"result": f"Figure 2b ({result.profile}, {result.trials} trials)", "quantity": text,
-                     "paper": "holds (by its text)", "ours": c.verdict, "difference": np.nan,
-                     "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], "
-                                    f"Holm p {p_relation(c.holm_p)}"})
+    for label, claims in lists.items():
+        for c in claims:
+            rows.append({"result": f"Figure 2b, {label} ({result.profile}, {result.trials} trials, "
+                                   f"Holm over these {len(claims)})",
+                         "quantity": PAPER_CLAIMS.get(c.name, c.name),
+                         "paper": "holds (by its text)" if c.name in PAPER_CLAIMS else "not claimed",
+                         "ours": c.verdict, "difference": np.nan,
+                         "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], "
+                                        f"Holm p {p_relation(c.holm_p)}"})
     return rows
 
 

@@ -7,6 +7,7 @@ rebuilds nothing.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import asdict
 
 import numpy as np
@@ -347,18 +348,23 @@ def draws_table2_frame(pooled: dict) -> pd.DataFrame:
 def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     """Each claim pooled over draws (the draw as the unit): the mean effect with its 95% t
     interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds on
-    its own trials, and the within-draw intervals' widths beside the between-draw spread."""
+    its own trials, and the within-draw intervals' widths beside the between-draw spread;
+    rows (list, claim), the paper's claims first, each list its own Holm family."""
+    from companion.racing.results import FAMILIES, family
+
     rows = {}
-    for name, c in pooled["claims"].items():
+    for name, c in sorted(pooled["claims"].items(), key=lambda kv: FAMILIES.index(family(kv[0]))):
         widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
-        rows[name] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
+        rows[(family(name), name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
                       "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
                       ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
                       "verdict over draws": c["verdict"],
                       "holds in draws": f"{c['holds_in']} of {c['draws']}",
                       "spread between draws (sd)": figures(float(np.std(c["per_draw"], ddof=1)) if c["draws"] > 1 else 0.0, 2),
                       "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—"}
-    return pd.DataFrame(rows).T
+    out = pd.DataFrame(rows).T
+    out.index.names = ["list", "claim"]
+    return out
 
 
 def costs_frame(inventory: list[dict]) -> pd.DataFrame:
@@ -386,9 +392,11 @@ def online_frame(both: pd.DataFrame) -> pd.DataFrame:
                          "trials": both["trials"].astype(int).tolist()}, index=both.index)
 
 
-def references_frame(refs, line: str | None = None):
-    """The headroom references: mixed value with its 95% interval and the value per track."""
+def references_frame(refs, line: str | None = None, outside: Sequence[str] = ()):
+    """The headroom references: mixed value with its 95% interval, the value per track,
+    whether each is in the learner's class (not one of ``outside``) and which is the line."""
     out = pd.DataFrame({name: {"mixed value [95%]": interval(r["value"], r.get("lo", np.nan), r.get("hi", np.nan)),
+                               "in the learner's class": "no" if name in outside else "yes",
                                "straight (U=0)": figures(r.get("U=0", np.nan)),
                                "curved (U=1)": figures(r.get("U=1", np.nan)),
                                "episodes per track": r.get("n", 0) or "",
@@ -530,3 +538,19 @@ def loadings_frame(loadings) -> pd.DataFrame:
     """``basis.top_loadings`` as a table: each feature in words and its weight."""
     return pd.DataFrame({"weight": [figures(w, 2) for _, w in loadings]},
                         index=pd.Index([feature_label(n) for n, _ in loadings], name="feature"))
+
+
+def long_frame(rows: dict[str, dict]) -> pd.DataFrame:
+    """:func:`companion.studies.readout.long_rows` for reading: per scheme, the final value
+    with its interval over runs, the best checkpoint, the share of the gap closed at the end
+    and the episode at which the mean curve reaches halfway ("not within N" if never)."""
+    out = {}
+    for name, r in rows.items():
+        m, lo, hi = r["final"]
+        out[name] = {"final value [95% over runs]": interval(m, lo, hi) if r["runs"] > 1 else figures(m),
+                     "best checkpoint": f"{figures(r['peak'][0])} at episode {r['peak'][1]:,.0f}",
+                     "share of the gap closed at the end": figures(r["closed"], 2),
+                     "episodes to halfway": (f"{r['halfway_at']:,.0f}" if np.isfinite(r["halfway_at"])
+                                             else f"not within {r['budget']:,.0f}"),
+                     "runs": r["runs"]}
+    return pd.DataFrame.from_dict(out, orient="index").rename_axis("scheme")

@@ -8,13 +8,20 @@ not the best one. This module sets it beside:
   that does not see U can beat it in any context, so none can beat it on average: h
   bounds every context-unaware learner. That is an argument under the assumption, not a
   measurement: a policy above h would show that the expert was not optimal;
-- scripted drivers that read the track from their sensors (:mod:`companion.racing.drivers`):
-  :func:`~companion.racing.drivers.wall_follower` decides from the current observation alone,
-  :class:`~companion.racing.drivers.MemoryDriver` may remember what it has seen. Each is tuned
-  over a small grid on seeds that no method is scored on (:data:`TUNING_SEED`), then
+- scripted drivers that read the track from their sensors. Two families decide from the
+  current observation alone, as Problem 1's learner must (:data:`MEMORYLESS`): the wall
+  follower (:func:`~companion.racing.drivers.wall_follower`, rays and speed) and the speed
+  clock (:func:`~companion.racing.memoryless.speed_clock`, which also reads its last
+  action and makes its speed a clock). :class:`~companion.racing.drivers.MemoryDriver`
+  may remember what it has seen: it is outside the learner's class. Each family is tuned
+  over its grid on seeds that no method is scored on (:data:`TUNING_SEED`), then
   scored on the evaluation seeds of :class:`companion.racing.rollout.Evaluator`;
 - PPO with a longer budget (the oracle's chosen policy trained further) and PPO started
-  from the tuned memoryless driver (behaviour-cloned into the SB3 policy, then PPO).
+  from the best memoryless driver (the family with the higher tuning value,
+  behaviour-cloned into the SB3 policy, then PPO).
+
+The reference line (:func:`reference_line`) is the best of these inside the learner's
+class: context-unaware and memoryless.
 
 Every value is the stratified mixed value at P(U = 0) = ``racing.P_STRAIGHT`` with a 95%
 normal interval over the scoring episodes.
@@ -35,7 +42,7 @@ from stable_baselines3 import PPO
 
 from companion.pipeline import artifacts, profiles
 from companion.stats import stratified_mean
-from companion.racing import basis, drivers, experts, oracle, env as racing
+from companion.racing import basis, drivers, experts, memoryless, oracle, env as racing
 from companion.racing.env import P_STRAIGHT
 from companion.racing.rollout import Evaluator, run, simulate
 from companion.racing.table2 import table2
@@ -46,12 +53,17 @@ TUNING_SEED = 60_000
 SCORING_SEED = oracle.SCORING_SEED
 """first seed of the scoring episodes (``rollout.Evaluator``'s default)"""
 GRIDS: dict[str, dict[str, tuple]] = {
-    "memoryless": {"v_open": (1.0, 1.25), "balance": (0.04, 0.08, 0.12)},
+    "wall follower": {"v_open": (1.0, 1.25), "balance": (0.04, 0.08, 0.12)},
+    "speed clock": {"v_trigger": (0.85, 0.9, 0.95), "dwell": (2, 3, 4), "balance": (0.08, 0.12, 0.16),
+                    "v_curve": (1.0, 1.1), "heading_tol": (0.2, 0.5)},
     "memory": {"v_start": (1.0, 1.25), "d_switch": (16.0, 18.0), "balance": (0.08, 0.12)},
 }
-"""driver -> parameter -> values tried (every combination)"""
+"""driver family -> parameter -> values tried (every combination)"""
 FACTORIES: dict[str, Callable[..., Callable[[np.ndarray], int]]] = {
-    "memoryless": drivers.wall_follower, "memory": drivers.memory_driver}
+    "wall follower": drivers.wall_follower, "speed clock": memoryless.speed_clock,
+    "memory": drivers.memory_driver}
+MEMORYLESS = ("wall follower", "speed clock")
+"""the families inside Problem 1's class: each decision from the current observation alone"""
 
 
 @dataclass(frozen=True)
@@ -111,7 +123,7 @@ def grid(name: str) -> list[dict]:
 
 
 def make_driver(name: str, params: Mapping) -> Callable[[], Callable[[np.ndarray], int]]:
-    """A factory of fresh drivers ``name`` (``"memoryless"`` or ``"memory"``) with ``params``."""
+    """A factory of fresh drivers of family ``name`` (a key of :data:`GRIDS`) with ``params``."""
     if name not in FACTORIES:
         raise ValueError(f"driver={name!r} is not one of {tuple(FACTORIES)}")
     return lambda: FACTORIES[name](**params)
@@ -136,7 +148,8 @@ def tuned_drivers(config: profiles.Config | str | None = None) -> dict[str, dict
                                                         .mean(axis=1))} for g in grid(driver)]
             chosen = max(rows, key=lambda row: row["tuning_value"])["params"]
             scored = driver_returns(make_driver(driver, chosen), hb.score_per_context, SCORING_SEED)
-            out[driver] = {"grid": rows, "params": chosen, "returns": scored.tolist()}
+            out[driver] = {"grid": rows, "params": chosen, "returns": scored.tolist(),
+                           "tuning_value": max(row["tuning_value"] for row in rows)}
         (folder / "drivers.json").write_text(json.dumps(out, indent=1))
 
     return artifacts.cached("headroom-drivers", params, build,
@@ -144,7 +157,13 @@ def tuned_drivers(config: profiles.Config | str | None = None) -> dict[str, dict
 
 
 # ---------------------------------------------------------------- PPO references
-PPO_REFERENCES = ("PPO, longer budget", "PPO from the memoryless driver")
+PPO_REFERENCES = ("PPO, longer budget", "PPO from the best memoryless driver")
+
+
+def best_memoryless(tuned: Mapping[str, dict]) -> str:
+    """The memoryless family whose tuned driver has the higher value on the tuning seeds
+    (never the scoring seeds: the choice does not look at the numbers it is judged by)."""
+    return max(MEMORYLESS, key=lambda name: tuned[name]["tuning_value"])
 
 
 def _driver_dataset(factory, episodes: int, seed: int) -> experts.ExpertDataset:
@@ -161,8 +180,8 @@ def _driver_dataset(factory, episodes: int, seed: int) -> experts.ExpertDataset:
 
 def ppo_reference(which: str, config: profiles.Config | str | None = None, progress: bool = False) -> dict:
     """One PPO reference (cached): ``"PPO, longer budget"`` continues the oracle's chosen
-    policy for ``ppo_steps`` more steps; ``"PPO from the memoryless driver"`` clones the
-    tuned memoryless driver into the basis policies' architecture, then runs PPO for
+    policy for ``ppo_steps`` more steps; ``"PPO from the best memoryless driver"`` clones
+    the tuned driver of :func:`best_memoryless` into the basis policies' architecture, then runs PPO for
     ``ppo_steps`` (the oracle's settings). Returns the learning curve (steps counted
     from the policy's start; the longer one from the oracle's own steps), the start value,
     and the final policy's returns on the scoring seeds."""
@@ -174,7 +193,9 @@ def ppo_reference(which: str, config: profiles.Config | str | None = None, progr
     params = {"which": which, "budget": asdict(hb), "oracle": oracle.oracle_params(config),
               "code": artifacts.code_key(__name__)}
     if which == PPO_REFERENCES[1]:
-        params["driver"] = tuned_drivers(config)["memoryless"]["params"]
+        tuned = tuned_drivers(config)
+        params["family"] = best_memoryless(tuned)
+        params["driver"] = tuned[params["family"]]["params"]
 
     def build(folder: Path) -> None:
         torch.set_num_threads(1)
@@ -183,7 +204,8 @@ def ppo_reference(which: str, config: profiles.Config | str | None = None, progr
             policy, _ = oracle.load_oracle(config, progress=progress)
             init, offset = policy.state_dict(), ob.steps
         else:
-            data = _driver_dataset(make_driver("memoryless", params["driver"]), hb.bc_episodes, TUNING_SEED + 1)
+            data = _driver_dataset(make_driver(params["family"], params["driver"]), hb.bc_episodes,
+                                   TUNING_SEED + 1)
             policy, _, _ = basis.behaviour_clone(data, np.arange(len(data)), hb.bc_epochs, 0, held_out=0.0)
             init, offset = policy.state_dict(), 0
         budget = oracle.OracleBudget(steps=hb.ppo_steps, eval_per_context=ob.eval_per_context,
@@ -238,8 +260,9 @@ def _references(config: profiles.Config, hb: HeadroomBudget, ppo: bool, progress
     score = Evaluator(P, hb.score_per_context, racing.GAMMA, seed=SCORING_SEED)
     out = {"oracle (PPO, chapter 07)": stratified_mean(score.returns(policy), P)}
     tuned = tuned_drivers(config)
-    out["driver, memoryless"] = stratified_mean(np.array(tuned["memoryless"]["returns"]), P)
-    out["driver with memory"] = stratified_mean(np.array(tuned["memory"]["returns"]), P)
+    for family in MEMORYLESS:
+        out[f"driver, {family}"] = stratified_mean(np.array(tuned[family]["returns"]), P)
+    out[WITH_MEMORY] = stratified_mean(np.array(tuned["memory"]["returns"]), P)
     if ppo:
         artifacts.prebuild([(ppo_reference, (which, config)) for which in PPO_REFERENCES], profiles.jobs())
         for which in PPO_REFERENCES:
@@ -252,12 +275,17 @@ def _references(config: profiles.Config, hb: HeadroomBudget, ppo: bool, progress
 
 CONTEXT_AWARE = ("expert, sees U", "h, eq. (4)")
 """rows of :func:`references` that are not context-unaware policies"""
+WITH_MEMORY = "driver with memory"
+"""the row of :func:`references` that is context-unaware but remembers: outside Problem 1's class"""
+OUTSIDE_CLASS = (*CONTEXT_AWARE, WITH_MEMORY)
+"""rows of :func:`references` outside the learner's class (context-unaware and memoryless)"""
 
 
 def reference_line(refs: Mapping[str, dict]) -> tuple[str, float]:
-    """The strongest context-unaware reference: ``(name, value)``."""
-    cands = {k: v["value"] for k, v in refs.items() if k not in CONTEXT_AWARE}
+    """The strongest reference inside the learner's class (context-unaware and
+    memoryless: every row but :data:`OUTSIDE_CLASS`): ``(name, value)``."""
+    cands = {k: v["value"] for k, v in refs.items() if k not in OUTSIDE_CLASS}
     if not cands:
-        raise ValueError("references hold no context-unaware policy")
+        raise ValueError("references hold no memoryless context-unaware policy")
     best = max(cands, key=cands.get)
     return best, float(cands[best])

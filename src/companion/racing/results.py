@@ -2,8 +2,10 @@
 
 :class:`TransferResult` holds every trial of the three methods (paired by trial: common
 random numbers), the oracle's value and the start values of the basis policies; it
-computes one number per trial for each statistic and tests the paper's claims about
-Fig. 2b with :mod:`companion.stats` (three verdicts, Holm-corrected together).
+computes one number per trial for each statistic and tests the claims about Fig. 2b with
+:mod:`companion.stats` (three verdicts) in two lists, each Holm-corrected on its own
+(:data:`FAMILIES`): the paper's claims (the names of ``companion.paper.PAPER_CLAIMS``) and
+the tests that the book adds.
 :func:`run_experiment` runs (or loads) the whole experiment at a profile's budgets.
 """
 
@@ -16,6 +18,7 @@ import pandas as pd
 
 from companion import stats as cl
 from companion.stats import mean_ci
+from companion.paper import PAPER_CLAIMS
 from companion.pipeline import numerics
 from companion.pipeline.display import show_progress
 from companion.racing.ceiling import reference_line, references
@@ -27,6 +30,14 @@ from companion.racing.transfer import BUDGETS, METHODS, racing_setup, reference,
 
 FOUND_TOL = 0.05
 """an output policy within this of the best basis policy's start value has "found" it"""
+PAPER, OURS = "the paper's claims about Fig. 2b", "the book's own tests"
+FAMILIES = (PAPER, OURS)
+"""the two lists of claims; each is its own Holm family"""
+
+
+def family(name: str) -> str:
+    """The list a claim belongs to: :data:`PAPER` if the paper's text makes it, else :data:`OURS`."""
+    return PAPER if name in PAPER_CLAIMS else OURS
 
 
 @dataclass
@@ -125,9 +136,18 @@ class TransferResult:
             rows.append(row)
         return pd.DataFrame(rows).set_index("method")
 
+    def claim_lists(self, trials=slice(None)) -> dict[str, list[cl.Claim]]:
+        """The claims about Fig. 2b tested on the paired trials selected by ``trials``, in
+        the two lists of :data:`FAMILIES`, each Holm-corrected on its own (:mod:`companion.stats`)."""
+        claims = self._claims(trials)
+        return {f: cl.adjust([c for c in claims if family(c.name) == f]) for f in FAMILIES}
+
     def claim_list(self, trials=slice(None)) -> list[cl.Claim]:
-        """The paper's claims about Fig. 2b (and two of ours), tested on the paired trials
-        selected by ``trials`` and Holm-corrected together (:mod:`companion.stats`)."""
+        """Both lists of :meth:`claim_lists` in one, the paper's first (each claim adjusted
+        within its own list)."""
+        return [c for claims in self.claim_lists(trials).values() for c in claims]
+
+    def _claims(self, trials) -> list[cl.Claim]:
         s = {m: {k: v[trials] for k, v in self.per_trial(m).items()} for m in METHODS}
         a, out = s["causal_ucb"], []
         for other, name, label in (("ucb", "UCB", "plain UCB"), ("direct_imitation", "DI", "direct imitation")):
@@ -147,7 +167,7 @@ class TransferResult:
         if self.gap > 0:
             out.append(cl.one_sample_claim("closes half the gap to the reference line", "closure fraction (against 0.5)",
                                            a["closure"], ">0", threshold=0.5, unit="fraction of the gap"))
-        return cl.adjust(out)
+        return out
 
     def halves_agree(self) -> dict[str, bool]:
         """Claim -> whether its verdict is the same on trials [0::2] and [1::2]."""
@@ -202,7 +222,8 @@ def headline(t, result: TransferResult) -> dict:
             lo, hi = table.loc[m].get(f"{col} lo", np.nan), table.loc[m].get(f"{col} hi", np.nan)
             stats[f"{m}: {col}"] = {"value": float(table.loc[m, col]),
                                     "half_width": float((hi - lo) / 2) if np.isfinite(lo) else None}
-    claims = {c.pop("name"): c for c in cl.to_json(result.claim_list())}   # every Claim field
+    claims = {c["name"]: {"list": family(c["name"]), **{k: v for k, v in c.items() if k != "name"}}
+              for c in cl.to_json(result.claim_list())}   # its list and every Claim field
     return {"profile": result.profile, "trials": result.trials, "episodes": result.episodes,
             "numerics": numerics.fingerprint(), "table2": arms,
             "oracle_value": result.oracle_value, "basis_values": result.basis_values.tolist(),

@@ -33,7 +33,7 @@ from companion.pipeline import numerics, profiles
 from companion.pipeline.artifacts import REPO
 from companion.pipeline.display import show_progress
 from companion.racing import experts
-from companion.racing.results import headline, run_experiment
+from companion.racing.results import FAMILIES, family, headline, run_experiment
 from companion.racing.table2 import table2
 
 @dataclass(frozen=True)
@@ -144,8 +144,8 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
     """The draws side by side: Table 2 per reading (mean and spread of each value over the
     draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
     pooled with the draw as the unit (estimate, 95% t interval over draws, Holm-adjusted
-    p over the claims, verdict: :func:`companion.stats.adjust`) with the number of draws in
-    which it holds on its own."""
+    p within its list of :data:`companion.racing.results.FAMILIES`, verdict:
+    :func:`companion.stats.adjust`) with the number of draws in which it holds on its own."""
     if not summaries:
         raise ValueError("no draws to pool")
     n = len(summaries)
@@ -161,12 +161,12 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
             table[f"{arm} {key}"] = {"per_draw": v.tolist(), "mean": float(v.mean()), "median": float(np.median(v)),
                                      "sd": float(v.std(ddof=1)) if n > 1 else 0.0, "paper": float(paper)}
     per = {name: [s["headline"]["claims"][name] for s in summaries] for name in summaries[0]["headline"]["claims"]}
-    tested = stats.adjust([_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float))
-                           for name, cs in per.items()], alpha)
+    over = [_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float)) for name, cs in per.items()]
+    tested = [c for f in FAMILIES for c in stats.adjust([c for c in over if family(c.name) == f], alpha)]
     claims = {}
     for c in tested:
         cs = per[c.name]
-        claims[c.name] = {"statistic": c.statistic, "unit": c.unit, "side": c.side, "threshold": c.threshold,
+        claims[c.name] = {"list": family(c.name), "statistic": c.statistic, "unit": c.unit, "side": c.side, "threshold": c.threshold,
                           "estimate": c.estimate, "lo": c.lo, "hi": c.hi, "p_value": c.p_value, "holm_p": c.holm_p,
                           "verdict": c.verdict, "draws": n, "per_draw": [x["estimate"] for x in cs],
                           "within_draw": [(x["lo"], x["hi"]) for x in cs], "verdicts": [x["verdict"] for x in cs],

@@ -101,3 +101,25 @@ def fastest(half: Mapping[str, dict]) -> tuple[str, dict]:
     if not best["reached"]:
         best["budget"] = max(h["budget"] for h in half.values())
     return name, best
+
+
+def long_rows(long: Mapping) -> dict[str, dict]:
+    """Per scheme of :func:`companion.studies.search.long_curves`: its final value with a
+    95% t interval over the runs, the best checkpoint of the mean curve, the share of the
+    gap from the start to the reference line that the mean curve closes at its end, and
+    the first episode at which the mean curve reaches halfway (``inf`` if it never does
+    within ``budget`` episodes)."""
+    at, start, line = np.asarray(long["eval_at"]), float(long["start"]), float(long["line"])
+    if not line > start:
+        raise ValueError(f"the reference line {line} must lie above the start value {start}")
+    rows = {}
+    for name, c in long["curves"].items():
+        c = np.asarray(c, float)
+        mean = c.mean(axis=0)
+        hit = np.flatnonzero(mean >= long["halfway"])
+        rows[name] = {"final": mean_ci(c[:, -1]) if len(c) > 1 else (float(c[0, -1]),) * 3,
+                      "peak": (float(mean.max()), float(at[int(mean.argmax())])),
+                      "closed": float((mean[-1] - start) / (line - start)),
+                      "halfway_at": float(at[hit[0]]) if len(hit) else math.inf,
+                      "budget": float(at[-1]), "runs": int(len(c))}
+    return rows

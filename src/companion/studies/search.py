@@ -3,12 +3,14 @@
 Each scheme of :data:`SCHEMES` fine-tunes the best basis policy alone (one arm, no
 bandit) for the experiment's horizon, on trials ``100, 101, ...`` that no headline trial
 uses. The headline runs use ``transfer.SCHEME`` (``sb3-rollouts`` here); chapter 07 shows
-how the schemes rank.
+how the schemes rank. :func:`long_curves` runs line 6's scheme, and the search's best, ten
+times as long (trials ``200, 201, ...``): how far does line 6 get towards the reference line,
+and when does it close half the gap (chapter 08)?
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -39,6 +41,30 @@ SEEDS = {"ci": 1, "full": 3}
 """trials per scheme in the search, by profile"""
 FIRST_TRIAL = 100
 """the search's trials are FIRST_TRIAL, FIRST_TRIAL + 1, ...: above every headline trial"""
+
+
+@dataclass(frozen=True)
+class LongBudget:
+    """What the long learning curves of :func:`long_curves` spend under one profile."""
+
+    episodes: int
+    """episodes of fine-tuning per run (the experiment's horizon is 300 at full)"""
+    eval_every: int
+    """episodes between two evaluations (the experiment's evaluation episodes)"""
+    trials: int
+    """runs per scheme, each with its own seed"""
+
+    def __post_init__(self):
+        if min(self.episodes, self.eval_every, self.trials) < 1 or self.episodes % self.eval_every:
+            raise ValueError(f"LongBudget{(self.episodes, self.eval_every, self.trials)}: need positive "
+                             "numbers and episodes a multiple of eval_every")
+
+
+LONG = {"ci": LongBudget(episodes=400, eval_every=50, trials=1),
+        "full": LongBudget(episodes=3000, eval_every=150, trials=2)}
+"""the long curves' budgets: ten times the full experiment's horizon, two runs per scheme"""
+LONG_FIRST_TRIAL = 200
+"""the long curves' trials are LONG_FIRST_TRIAL, LONG_FIRST_TRIAL + 1, ...: no other study's"""
 
 
 def _cached(setup, trial: int) -> bool:
@@ -102,3 +128,32 @@ def ranking(curves: dict[str, np.ndarray], seconds: dict[str, list[float]], star
         rows.append({"scheme": name, "start": start, "final": m, "lo": lo, "hi": hi,
                      "gap closed": (m - start) / (line - start), "seconds per run": float(np.mean(seconds[name]))})
     return pd.DataFrame(rows).set_index("scheme")
+
+
+def long_curves(config: profiles.Config | str | None = None, jobs: int | None = None,
+                progress: bool | None = None) -> dict:
+    """Line 6's scheme (``transfer.SCHEME``) and the search's best scheme (the highest mean
+    change of :func:`finetune_search`, if another) each fine-tune the best basis policy
+    alone for :data:`LONG` episodes. :returns: ``curves`` ``{scheme: (trials, checkpoints)}``,
+    ``eval_at`` (episodes), the ``start`` value, the reference ``line`` and its name, and the
+    ``halfway`` level between them."""
+    config, progress = profiles.resolve(config), show_progress(progress)
+    lb = config.budget(LONG)
+    base = racing_setup(config)
+    ref = reference(base, config.budget(BUDGETS).pool_per_context)
+    line_name, line = reference_line(references(config, progress=progress))
+    best = int(np.argmax(ref["basis_values"]))
+    start = float(ref["basis_values"][best])
+    table, _ = finetune_search(config, jobs=jobs, progress=progress)
+    chosen = next(n for n, s in SCHEMES.items() if s == SCHEME)
+    names = list(dict.fromkeys([chosen, summary(table, chosen)["best"]]))
+    setups = {n: replace(base, scheme=SCHEMES[n], methods=("direct_imitation",), direct_imitation=base.policies[best],
+                         episodes=lb.episodes, eval_every=lb.eval_every) for n in names}
+    trials = list(range(LONG_FIRST_TRIAL, LONG_FIRST_TRIAL + lb.trials))
+    prebuild([(run_trials, (s, [t], 1, None, False)) for s in setups.values() for t in trials
+              if not _cached(s, t)], profiles.jobs(jobs))
+    curves = {n: np.stack([r["direct_imitation"]["evals"] for r in run_trials(s, trials, jobs=jobs, progress=progress)])
+              for n, s in setups.items()}
+    return {"curves": curves, "eval_at": lb.eval_every * np.arange(1, lb.episodes // lb.eval_every + 1),
+            "start": start, "line": line, "line_name": line_name, "halfway": start + 0.5 * (line - start),
+            "chosen": chosen}

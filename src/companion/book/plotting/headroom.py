@@ -112,3 +112,28 @@ def plot_ppo_curves(ax: Axes, curves: Mapping[str, Sequence], levels: Mapping[st
     ax.set(xlabel="PPO environment steps", ylabel="mixed value", title="What PPO steps buy")
     # curves and levels fill the panel's width: the legend goes under the axis
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=10)
+
+
+def plot_long_curves(ax: Axes, long: Mapping) -> None:
+    """Line 6's long learning curves (:func:`companion.studies.search.long_curves`): each
+    run thin, the mean over runs bold, with the start value, the halfway level and the
+    reference line."""
+    curves = long.get("curves") or {}
+    if not curves:
+        raise ValueError("long holds no curves: nothing to draw")
+    at = np.asarray(long["eval_at"], float)
+    for i, (name, c) in enumerate(curves.items()):
+        c = np.asarray(c, float)
+        if c.ndim != 2 or c.shape[1] != len(at):
+            raise ValueError(f"curves[{name!r}] must be (runs, {len(at)} checkpoints), got {c.shape}")
+        color = PALETTE[i % len(PALETTE)]
+        for run in c:
+            ax.plot(at, run, color=color, lw=0.8, alpha=0.45)
+        ax.plot(at, c.mean(axis=0), "o-", ms=3, lw=2, color=color, label=f"{name} (mean of {len(c)} runs)")
+    for j, (label, v) in enumerate((("reference line: " + long["line_name"], long["line"]),
+                                    ("halfway to it", long["halfway"]),
+                                    ("best basis policy at the start", long["start"]))):
+        ax.axhline(v, color="0.3", lw=1, ls=("-", "--", ":")[j], label=label)
+    ax.set(xlabel="episodes of line 6's fine-tuning (the best basis policy alone)", ylabel="mixed value",
+           title="Line 6 run ten times as long")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=10)

@@ -14,7 +14,8 @@ LABELS = {"causal_ucb": "Algorithm 1 (causal bounds)", "ucb": "UCB without bound
 
 
 def _basis_lines(ax, basis_values) -> None:
-    """Each basis policy's start value as a dotted line, labelled at the right edge."""
+    """Each basis policy's start value as a dotted line, labelled just outside the right
+    edge, where no curve runs."""
     basis_values = np.asarray(basis_values, dtype=float)
     for v in basis_values:
         ax.axhline(v, color="0.45", ls=":", lw=1)
@@ -22,8 +23,8 @@ def _basis_lines(ax, basis_values) -> None:
     gap, last = 0.06 * (hi - lo), -np.inf
     for k in np.argsort(basis_values):  # labels pushed apart so that none overlap
         y = max(basis_values[k], last + gap)
-        ax.annotate(f"$\\mu_{k}$ at start", (1.0, y), xycoords=("axes fraction", "data"),
-                    fontsize=10, color="0.35", ha="right", va="bottom")
+        ax.annotate(f"$\\mu_{k}$ at start", (1.01, y), xycoords=("axes fraction", "data"),
+                    fontsize=10, color="0.35", ha="left", va="center", annotation_clip=False)
         last = y
 
 
@@ -58,9 +59,8 @@ def plot_transfer(result: TransferResult, stacked: bool = True):
     right.set_ylabel("mixed value")
     left.set_title(f"return of each episode ({result.window}-episode average)", fontsize=10)
     right.set_title("output policy on the fixed evaluation seeds", fontsize=10)
-    left.legend(loc="best", fontsize=10)
-    # the output-policy curves climb through the basis policies' dotted lines, so no corner
-    # of this panel is free for certain: its legend sits under the axis, clear of the data
+    # one legend for both panels (the methods and the oracle are the same lines in each),
+    # under the lower panel, clear of the data
     right.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16 if stacked else -0.2), ncol=2,
                  fontsize=10)
     fig.tight_layout()
