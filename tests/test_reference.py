@@ -122,6 +122,29 @@ def test_deferred_replay_on_stand_in_pools():
                                               for w in ("fewer episodes on the worse arm", "less regret")}
 
 
+def test_a_long_replay_starts_with_the_headline_runs():
+    """One quantity, one answer: the first E episodes of a long frozen-arm run replay the
+    same records as a run of E episodes, so the long run's E-episode claim is the
+    sensitivity study's headline cell, and the racing map's cell at the paper's P(U = 0)
+    runs as many trials as that study."""
+    from companion.racing import transfer
+    from companion.studies import racemap
+
+    setup = stand_in_setup(episodes=20)
+    pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
+    short, long = replay.replay(setup, pools, 6), replay.replay(setup, pools, 6, episodes=100)
+    for m in short:
+        assert np.array_equal(long[m]["arms"][:, :20], short[m]["arms"])
+        assert np.array_equal(long[m]["returns"][:, :20], short[m]["returns"])
+    assert replay.trial_schedule(setup, 3, 7) == replay.trial_schedule(setup, 3, 50)[:7]
+    d = replay.deferred(setup, pools, trials=6, best_arm=1, episodes=100, window=10)
+    cell = {m: (short[m]["arms"] != 1).mean(axis=1) for m in short}
+    (claim,) = [c for c in d["claims"] if c.name.startswith("fewer episodes") and c.name.endswith(", 20 episodes")]
+    assert np.isclose(claim.estimate, (cell["causal_ucb"] - cell["ucb"]).mean())
+    for profile in ("ci", "full"):
+        assert racemap.BUDGETS[profile].replay_trials == transfer.BUDGETS[profile].sensitivity_trials
+
+
 def test_transfer_frame_marks_censored_counts():
     res = synthetic_result()
     frame = tables.transfer_frame(res.table(), res.episodes + 10)

@@ -51,11 +51,27 @@ class PoolArm:
         """Frozen: nothing is learned."""
 
 
+EXTENSION = 1_000_000
+"""the episodes past the headline horizon of trial ``t`` follow the schedule of trial
+``t + EXTENSION``, a trial number no study runs"""
+
+
+def trial_schedule(setup: Setup, t: int, episodes: int) -> list[tuple[int, int]]:
+    """The (seed, context) of ``episodes`` episodes of trial ``t``: the headline trial's
+    schedule, cut or extended. Its first ``min(episodes, E)`` episodes are the headline's
+    whatever the horizon, so a long run's first E episodes replay the same records as a
+    run of E episodes (one quantity, one answer)."""
+    head = schedule(t, setup.episodes, setup.p_context, setup.seed)[:episodes]
+    if episodes <= setup.episodes:
+        return head
+    return head + schedule(t + EXTENSION, episodes - setup.episodes, setup.p_context, setup.seed)
+
+
 def replay(setup: Setup, pools: np.ndarray, trials: int, episodes: int | None = None, *,
            scale: float | None = None, tie: str | None = None) -> dict[str, dict[str, np.ndarray]]:
     """Algorithm 1 and plain UCB on frozen arms: per method, ``arms`` and ``returns`` of
     shape (trials, episodes). Trial ``t`` uses the schedule of headline trial ``t``
-    (extended to ``episodes``) and bandit seed ``t``; the two methods replay the same
+    (:func:`trial_schedule`) and bandit seed ``t``; the two methods replay the same
     records when they pull the same arm in the same episode (common random numbers)."""
     episodes = setup.episodes if episodes is None else int(episodes)
     scale = setup.scale if scale is None else scale
@@ -66,7 +82,7 @@ def replay(setup: Setup, pools: np.ndarray, trials: int, episodes: int | None = 
         for t in range(trials):
             arms = [PoolArm(pools[k], k) for k in range(len(pools))]
             bandit = CausalUCB(len(arms), *bounds, seed=t, scale=scale, tie=tie)
-            run = algorithm1(arms, bandit, None, schedule(t, episodes, setup.p_context, setup.seed))
+            run = algorithm1(arms, bandit, None, trial_schedule(setup, t, episodes))
             arms_.append(run["arms"]), returns_.append(run["returns"])
         out[method] = {"arms": np.array(arms_), "returns": np.array(returns_)}
     return out

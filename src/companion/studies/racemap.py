@@ -50,7 +50,9 @@ class RaceMapBudget:
     table_per_context: int
     """forced-context episodes per track that give each clone's E[V | do(mu_k)]"""
     replay_trials: int
-    """paired frozen-arm trials of Algorithm 1 and UCB per P(U = 0)"""
+    """paired frozen-arm trials of Algorithm 1 and UCB per P(U = 0): the transfer budget's
+    ``sensitivity_trials``, so that the cell at the paper's P(U = 0) is the sensitivity
+    study's headline cell, trial for trial"""
     online_trials: int
     """trials of the full online pipeline at each P(U = 0) of :data:`ONLINE_P`"""
 
@@ -61,7 +63,7 @@ class RaceMapBudget:
 
 
 BUDGETS = {"ci": RaceMapBudget(table_per_context=200, replay_trials=40, online_trials=4),
-           "full": RaceMapBudget(table_per_context=200, replay_trials=100, online_trials=4)}
+           "full": RaceMapBudget(table_per_context=200, replay_trials=200, online_trials=4)}
 
 
 def is_default(p: float) -> bool:
