@@ -224,6 +224,35 @@ def test_figures_draw_and_name_bad_input():
     plt.close("all")
 
 
+def _long():
+    return {"curves": {"line 6": np.array([[0.2, 0.21, 0.19], [0.18, 0.2, 0.22]]),
+                       "best": np.array([[0.2, 0.28, 0.33], [0.22, 0.3, 0.36]])},
+            "eval_at": np.array([100, 200, 300]), "start": 0.2, "line": 0.34, "line_name": "driver, speed clock",
+            "halfway": 0.27, "chosen": "line 6"}
+
+
+def test_the_long_curves_read_and_drawn():
+    """Line 6 run longer: what the chapter reads off the curves, and their figure (every
+    run thin, each scheme's mean bold, the three levels)."""
+    rows = readout.long_rows(_long())
+    assert rows["line 6"]["halfway_at"] == math.inf and rows["line 6"]["budget"] == 300
+    assert rows["best"]["halfway_at"] == 200 and np.isclose(rows["best"]["closed"], (0.345 - 0.2) / 0.14)
+    assert rows["best"]["peak"] == (pytest.approx(0.345), 300.0) and rows["best"]["runs"] == 2
+    frame = tables.long_frame(rows)
+    assert frame.loc["line 6", "episodes to halfway"] == "not within 300"
+    assert frame.loc["best", "episodes to halfway"] == "200"
+    _, ax = plt.subplots()
+    fig.plot_long_curves(ax, _long())
+    means = [ln for ln in ax.lines if "mean of 2 runs" in ln.get_label()]
+    assert len(means) == 2 and np.allclose(means[1].get_ydata(), [0.21, 0.29, 0.345])
+    assert len(ax.lines) == 2 * 3 + 3   # two runs and a mean per scheme, three levels
+    plt.close("all")
+    with pytest.raises(ValueError, match="no curves"):
+        fig.plot_long_curves(plt.gca(), {"curves": {}})
+    with pytest.raises(ValueError, match="above the start"):
+        readout.long_rows({**_long(), "line": 0.1})
+
+
 # ---------------------------------------------------------------- chapter 08's readout
 def _one(trap, estimates, lo, hi, greedy=0, best=1):
     ps = (0.5, 0.6, 0.7, 0.8, 0.9)

@@ -75,9 +75,10 @@ def racing_map_figure(cells: Sequence[dict]) -> plt.Figure:
 
 
 def plot_references(ax: Axes, refs: Mapping[str, dict], best_basis: float | None = None,
-                    line: str | None = None) -> None:
+                    line: str | None = None, outside: Sequence[str] = ()) -> None:
     """Every reference's mixed value with its 95% interval (h has none), the best basis
-    policy as a dashed line, and the reference line (``line``) in bold."""
+    policy as a dashed line, the reference line (``line``) in bold, and the rows outside
+    the learner's class (``outside``) in grey."""
     if not refs:
         raise ValueError("refs is empty: nothing to draw")
     for name, r in refs.items():
@@ -88,14 +89,17 @@ def plot_references(ax: Axes, refs: Mapping[str, dict], best_basis: float | None
     for yi, n in zip(y, names):
         r = refs[n]
         bold = n == line
-        ax.plot([r["value"]], [yi], "D" if bold else "o", color=PALETTE[3] if bold else PALETTE[0], ms=7 if bold else 5)
+        color = PALETTE[3] if bold else "0.6" if n in outside else PALETTE[0]
+        ax.plot([r["value"]], [yi], "D" if bold else "s" if n in outside else "o", color=color, ms=7 if bold else 5)
         if np.isfinite(r.get("lo", np.nan)):
-            ax.plot([r["lo"], r["hi"]], [yi, yi], color=PALETTE[3] if bold else PALETTE[0], lw=2.5 if bold else 1.5)
+            ax.plot([r["lo"], r["hi"]], [yi, yi], color=color, lw=2.5 if bold else 1.5)
     if best_basis is not None:
         ax.axvline(best_basis, color="0.4", ls="--", lw=1, label="best basis policy")
         ax.legend(loc="lower right")
-    ax.set_yticks(y, names)
-    ax.set(xlabel="mixed value E[V | do(pi)]", title="References (95% intervals)")
+    ax.set_yticks(y, [f"{n} (outside the class)" if n in outside else n for n in names])
+    for tick, n in zip(ax.get_yticklabels(), names):
+        tick.set_color("0.45" if n in outside else "black")
+    ax.set(xlabel=r"mixed value $E[V \mid do(\pi)]$", title="References (95% intervals)")
 
 
 def plot_ppo_curves(ax: Axes, curves: Mapping[str, Sequence], levels: Mapping[str, float] | None = None) -> None:
