@@ -29,15 +29,29 @@ def _value(v):
     return f"{v:,}" if isinstance(v, int) else str(v)
 
 
+NBSP = "\u00a0"
+"""the no-break space: between the parts of a number, an interval or a relation sign and
+its number, so that a table cell or a line of prose never breaks inside them"""
+
+SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+"""an exponent as superscripts (every one of them is in DejaVu Sans): "-5" -> "⁻⁵" """
+
+
 def figures(v: float, digits: int = 3) -> str:
-    """``v`` to ``digits`` significant figures, in plain notation, trailing zeros dropped:
-    1874.3 -> "1,870", 6.5 -> "6.5", -0.6999999999999993 -> "-0.7", 0.01123 -> "0.0112"."""
+    """``v`` to ``digits`` significant figures, trailing zeros dropped: in plain notation,
+    1874.3 -> "1,870", 6.5 -> "6.5", -0.6999999999999993 -> "-0.7", 0.01123 -> "0.0112";
+    below 10^-4 in scientific notation, 0.0000982 -> "9.82 × 10⁻⁵" (no-break spaces
+    around the ×), where plain notation would open with four zeros."""
     v = float(v)
     if not np.isfinite(v):
         return "" if np.isnan(v) else str(v)
     if abs(v) < 1e-9:   # zero, or the rounding noise of an exact computation
         return "0"
     rounded = float(f"{v:.{digits}g}")
+    if abs(rounded) < 1e-4:
+        mantissa, exponent = f"{rounded:.{digits - 1}e}".split("e")
+        mantissa = mantissa.rstrip("0").rstrip(".") if "." in mantissa else mantissa
+        return f"{mantissa}{NBSP}×{NBSP}10{str(int(exponent)).translate(SUPERSCRIPT)}"
     decimals = max(0, digits - 1 - int(np.floor(np.log10(abs(rounded)))))
     text = f"{rounded:,.{decimals}f}"
     return text.rstrip("0").rstrip(".") if "." in text else text
@@ -56,6 +70,21 @@ def sensitivity_relation(sens: pd.DataFrame, tie: str, scale: float) -> str:
     95% intervals of the worse-arm share: "fewer than", "more than" or "within the interval of"."""
     a, u = sens.loc[(tie, scale, "causal_ucb")], sens.loc[("mean", scale, "ucb")]
     return relation((float(a.lo), float(a.hi)), (float(u.lo), float(u.hi)))
+
+
+_NUMBER = r"[-−]?\d[\d.,]*(?:\s×\s10[⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)?"
+_UNBROKEN = re.compile(rf"(?:{_NUMBER}\s)?\[{_NUMBER},\s{_NUMBER}\]|[<>≤≥]\s{_NUMBER}|{_NUMBER}")
+"""what a line must not break inside: "m [lo, hi]", "[lo, hi]", "< 0.0001", "9.8 × 10⁻⁵" """
+
+
+def unbroken(text):
+    """``text`` with no-break spaces inside every interval ("0.0225 [0.0072, 0.0378]"), every
+    relation sign before its number ("< 0.0001") and every number in scientific notation, so
+    that a table cell wraps, if it must, only between them; anything but a string is
+    returned as it is."""
+    if not isinstance(text, str):
+        return text
+    return _UNBROKEN.sub(lambda m: re.sub(r"\s", NBSP, m.group(0)), text)
 
 
 def listed(values, empty: str = "none") -> str:
@@ -91,8 +120,9 @@ def corner(df):
 
 
 def show_frames_with_corner_names() -> None:
-    """In a running IPython kernel, render every DataFrame through :func:`corner` (its
-    HTML only: the frame itself, and its text repr, are unchanged). Called by
+    """In a running IPython kernel, render every DataFrame through :func:`corner`, its
+    cells through :func:`unbroken` (its HTML only: the frame itself, and its text repr,
+    are unchanged). Called by
     :func:`companion.book.plotting.use_style`; outside IPython it does nothing."""
     try:
         from IPython import get_ipython
@@ -101,15 +131,15 @@ def show_frames_with_corner_names() -> None:
     shell = get_ipython()
     if shell is not None:
         shell.display_formatter.formatters["text/html"].for_type(
-            pd.DataFrame, lambda df: corner(df)._repr_html_())
+            pd.DataFrame, lambda df: corner(df.map(unbroken))._repr_html_())
 
 
 def wrapped(df, digits: int = 3):
     """``df`` for reading: every cell's full text, wrapped within its column (never cut
-    with "..."), headers and row names broken only between words, and floats by
-    :func:`figures` (a pandas Styler)."""
+    with "..."), headers and row names broken only between words, floats by
+    :func:`figures`, intervals never broken (:func:`unbroken`; a pandas Styler)."""
     def text(v):
-        return figures(v, digits) if isinstance(v, (float, np.floating)) else v
+        return unbroken(figures(v, digits) if isinstance(v, (float, np.floating)) else v)
     th = [("white-space", "normal"), ("overflow-wrap", "normal"), ("text-align", "left")]
     return (corner(df).style.format(text, na_rep="", escape="html").set_table_attributes('class="dataframe"')
               .format_index(escape="html", axis=0).format_index(escape="html", axis=1)
@@ -204,16 +234,19 @@ def policy_label(name: str) -> str:
     return {"pi_DI": "direct imitation (π_DI)"}.get(name, name)
 
 
-def clone_report_frame(b):
-    """Held-out action accuracy and return per track (finish rate) of every clone and expert."""
+def clone_report_frame(b, episodes: int | None = None):
+    """Held-out action accuracy and return per track (finish rate) of every clone and expert;
+    with ``episodes`` (the forced-track episodes per track behind them) the track columns
+    say how many, so that they are not read as another table's estimate of the same value."""
+    runs = "" if episodes is None else f" ({episodes:,} episodes)"
     rows = {}
     for name, per_track in b.track_returns.items():
         test, train = b.accuracy.get(name, [float("nan")] * 2)
         rows[policy_label(name)] = {
             "held-out accuracy": figures(test, 2) if np.isfinite(test) else "",
             "train accuracy": figures(train, 2) if np.isfinite(train) else "",
-            **{f"V, {TRACK_NAMES[u]}": figures(v) for u, (v, _) in enumerate(per_track)},
-            **{f"finished, {TRACK_NAMES[u]}": f"{f:.0%}" for u, (_, f) in enumerate(per_track)}}
+            **{f"V, {TRACK_NAMES[u]} track{runs}": figures(v) for u, (v, _) in enumerate(per_track)},
+            **{f"finished, {TRACK_NAMES[u]} track": f"{f:.0%}" for u, (_, f) in enumerate(per_track)}}
     return pd.DataFrame(rows).T.rename_axis("policy")
 
 
