@@ -192,6 +192,19 @@ def test_draw_driven_has_a_legend_on_each_track():
     assert all(artists(ax) > 0 and ax.get_legend() is not None for ax in axes)
 
 
+def test_draw_drivers_titles_each_panel_by_driver_and_track():
+    from companion.racing import drivers, env as racing
+
+    fig, axes = plt.subplots(2, 2)
+    pracing.draw_drivers(axes, {"straight driver": drivers.straight_driver,
+                                "careful driver": drivers.curve_driver}, [0], racing.make(), tick=10)
+    titles = [ax.get_title() for row in axes for ax in row]
+    assert titles[0].startswith("straight driver, U = 0") and titles[3].startswith("careful driver, U = 1")
+    # the dots every 10 steps: the fast driver's fewer than the careful one's on the straight track
+    dots = [len(ax.lines[-1].get_xdata()) for ax in axes[0]]
+    assert dots[0] < dots[1], dots
+
+
 # ---- companion.book.plotting.transfer ---------------------------------------------------------
 
 def test_plot_transfer_and_plot_arm_choice():

@@ -90,6 +90,27 @@ def plot_learning_curves(ax, bundle: Experts, window: int = 25) -> None:
     ax.legend(fontsize=10)
 
 
+def draw_drivers(axes, drivers: dict, seeds: Sequence[int], env: gym.Env, tick: int = 10,
+                 colors: dict | None = None) -> None:
+    """One panel per (track, driver): ``axes[u][j]`` shows driver ``j`` of ``drivers`` (name
+    -> observation -> action) on track ``u``, an episode per seed, with a dot every ``tick``
+    steps along the first one, so that wide dots mean a fast car and dense dots a slow one
+    (on the straight track the drivers take the same line, and the dots tell them apart).
+    Each panel's title says how many of the episodes finished and their mean length."""
+    colors = colors or {}
+    for u, row in zip((0, 1), axes):
+        for j, (ax, (name, d)) in enumerate(zip(row, drivers.items())):
+            color = colors.get(name, f"C{j}")
+            eps = [rollout(env, d, s, u) for s in seeds]
+            draw_track(ax, u, eps, color=color, alpha=0.7)
+            dots = eps[0].positions[::tick]
+            ax.plot(dots[:, 0], dots[:, 1], "o", color=color, ms=3.5, zorder=4)
+            done = sum(e.finished for e in eps)
+            steps = np.mean([e.steps for e in eps])
+            ax.set_title(f"{name}, U = {u}\nfinished {done} of {len(eps)}, {steps:.0f} steps",
+                         fontsize=8)
+
+
 def draw_driven(axes, policies: dict, episodes: int = 3, seed: int = 0, env_id: str = ENV_ID) -> None:
     """Drive each of ``policies`` (name -> policy) ``episodes`` times on each track (U forced,
     for the figure) and draw the car's path on ``axes[u]`` with racing.draw_track."""
