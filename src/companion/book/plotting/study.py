@@ -25,7 +25,7 @@ NORM = LogNorm(vmin=1 / 8, vmax=8)
 
 
 FACTORS = {"p_context": "P(U = 0)", "accuracy": "expert's accuracy", "n_records": "expert records N",
-           "scale": "exploration scale", "tie": "tie rule", "gap": "gap E[r|do(1)] - E[r|do(0)]", "bound": "bound"}
+           "scale": "exploration scale", "tie": "tie rule", "gap": "gap $E[r \\mid do(1)] - E[r \\mid do(0)]$", "bound": "bound"}
 """human names of the map's factors"""
 VALUES = {"eq3": "eq. (3)", "eq4": "eq. (4)", "mean": "higher mean", "random": "random", "index": "lower index"}
 
