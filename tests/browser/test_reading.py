@@ -4,8 +4,8 @@ that a program can find (issue 25).
 Run after a book build, like test_pages.py (``BOOK_HTML`` names the HTML folder). On every
 page:
 
-- no interval ("0.0225 [0.0072, 0.0378]", "[lo, hi]") and no relation before a number
-  ("< 0.0001") in a table cell is broken across two lines at 1280 px (the rendered text's
+- no interval ("[0.0072, 0.0378]"; its estimate may stand on the line above) and no
+  relation before a number ("< 0.0001") in a table cell is broken across two lines at 1280 px (the rendered text's
   line boxes are counted, in Chromium);
 - every character of the page's text has a glyph in an installed font (fontconfig's
   coverage, the fonts Chromium draws with): an emoji such as ✅ in Debian's Chromium without
@@ -82,7 +82,7 @@ def open_page(driver, page: Path) -> None:
 # ---- intervals and relations are never broken across lines -----------------------------------
 
 NUMBER = r"[-−]?\d[\d.,]*(?:\s×\s10[⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)?"
-UNBROKEN = rf"(?:{NUMBER}\s)?\[{NUMBER},\s{NUMBER}\]|[<>≤≥]\s{NUMBER}"
+UNBROKEN = rf"\[{NUMBER},\s{NUMBER}\]|[<>≤≥]\s{NUMBER}"
 """the same pieces that companion.book.tables.unbroken keeps whole"""
 
 BROKEN_JS = r"""
@@ -178,7 +178,7 @@ const out = [];
 document.querySelectorAll('article table th').forEach(th => out.push(['table header', text(th)]));
 document.querySelectorAll('article figcaption').forEach(c => out.push(['caption', text(c)]));
 document.querySelectorAll('article img[alt]').forEach(i => out.push(['image description', i.alt]));
-document.querySelectorAll('article .plotly-graph-div .xtitle, article .plotly-graph-div .ytitle, article .plotly-graph-div .slider-current-value')
+document.querySelectorAll('article .plotly-graph-div :is(.xtitle, .ytitle, .legendtext, .slider-current-value)')
   .forEach(t => out.push(['plotly label', t.textContent]));
 return out;
 """

@@ -73,15 +73,16 @@ def sensitivity_relation(sens: pd.DataFrame, tie: str, scale: float) -> str:
 
 
 _NUMBER = r"[-−]?\d[\d.,]*(?:\s×\s10[⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)?"
-_UNBROKEN = re.compile(rf"(?:{_NUMBER}\s)?\[{_NUMBER},\s{_NUMBER}\]|[<>≤≥]\s{_NUMBER}|{_NUMBER}")
-"""what a line must not break inside: "m [lo, hi]", "[lo, hi]", "< 0.0001", "9.8 × 10⁻⁵" """
+_UNBROKEN = re.compile(rf"\[{_NUMBER},\s{_NUMBER}\]|[<>≤≥]\s{_NUMBER}|{_NUMBER}")
+"""what a line must not break inside: "[lo, hi]", "< 0.0001", "9.8 × 10⁻⁵" """
 
 
 def unbroken(text):
-    """``text`` with no-break spaces inside every interval ("0.0225 [0.0072, 0.0378]"), every
-    relation sign before its number ("< 0.0001") and every number in scientific notation, so
-    that a table cell wraps, if it must, only between them; anything but a string is
-    returned as it is."""
+    """``text`` with no-break spaces inside every interval's brackets ("[0.0072, 0.0378]"),
+    between a relation sign and its number ("< 0.0001") and inside every number in
+    scientific notation, so that a table cell wraps, if it must, only between them: an
+    estimate and its interval may stand on two lines ("0.0225" over "[0.0072, 0.0378]"),
+    an interval never does; anything but a string is returned as it is."""
     if not isinstance(text, str):
         return text
     return _UNBROKEN.sub(lambda m: re.sub(r"\s", NBSP, m.group(0)), text)
