@@ -115,13 +115,13 @@ def bounds_explorer(p0s: Sequence[float], accuracies: Sequence[float], v_min: fl
                 _line(acc, eq2[:, 0, k], "lower bound l, (3) and (4)", "tab:blue"),
                 _line(acc, eq2[:, 1, k], "upper bound h, (3)", "tab:blue", dash="dash"),
                 _line(acc, eq3[:, 1, k], "upper bound h, (4)", "tab:orange"),
-                _line(acc, np.full(acc.size, truth[k]), "true effect E[V|do(a)]", COLORS["oracle"]),
+                _line(acc, np.full(acc.size, truth[k]), "true effect E[V | do(a)]", COLORS["oracle"]),
                 _line(acc[out], np.full(out.sum(), truth[k]), "true effect outside (4)",
                       "red", mode="markers", marker=dict(symbol="x", size=9, color=_hex("red"))))]
         steps[f"{p0:.2f}"] = traces
     names = list(steps)
-    fig = slider_figure(steps, label="P(U=0)", active=names.index(f"{active:.2f}"), cols=2,
-                        subplot_titles=["action a=0", "action a=1"], height=560,
+    fig = slider_figure(steps, label="P(U = 0)", active=names.index(f"{active:.2f}"), cols=2,
+                        subplot_titles=["action a = 0", "action a = 1"], height=560,
                         legend=dict(orientation="h", x=0, y=-0.62, yanchor="top"))
     fig.update_xaxes(title_text="expert accuracy")
     fig.update_yaxes(range=[v_min - 0.3, v_max + 0.3])
