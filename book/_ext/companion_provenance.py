@@ -87,7 +87,17 @@ def _add_footer(app, pagename, templatename, context, doctree):
         context["theme_extra_footer"] = (context.get("theme_extra_footer") or "") + footer
 
 
+def _plain_status_glyphs() -> None:
+    """myst-nb's execution table ({nb-exec-table}) marks a chapter's status with ✅ / ❌,
+    emoji that the fonts of a plain Debian Chromium (and many readers' systems) do not
+    have; ✓ / ✗ (in DejaVu Sans) say the same."""
+    from myst_nb.ext import execution_tables
+
+    execution_tables._key2transform["succeeded"] = lambda x: "✓" if x is True else "✗"
+
+
 def setup(app):
+    _plain_status_glyphs()
     app.connect("builder-inited", _record)
     app.connect("html-page-context", _add_footer)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

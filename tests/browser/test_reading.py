@@ -41,13 +41,6 @@ HTML = Path(os.environ.get("BOOK_HTML", ROOT / ".test_build" / "_build" / "html"
 SKIP_DIRS = {"_static", "_sources", "_images", "_sphinx_design_static", "_panels_static"}
 
 KNOWN: dict[tuple[str, str], str] = {
-    ("glyphs", "notebooks/10_reproduce.html"):
-        "myst-nb's execution table ({nb-exec-table}) prints ✅ (U+2705), which no installed font has",
-    ("budget names", "notebooks/07_transfer.html"):
-        "chapter 07 names budget.sensitivity_trials, budget.eval_per_context, results.FOUND_TOL",
-    ("code labels", "notebooks/07_transfer.html"): "chapter 07's tables label v_b, h - v_b",
-    ("code labels", "notebooks/09_errata.html"): "chapter 09's settings table: 'discount gamma', 'V_l, V_u of Theorem 1'",
-    ("budget names", "notebooks/08_when_bounds_help.html"): "chapter 08's prose names racemap.BUDGETS",
 }
 """(test, page) -> why it fails at this test's base; outside the change that brought it"""
 

@@ -35,13 +35,13 @@ def plot_racing_table(ax: Axes, cells: Sequence[dict]) -> None:
     p = np.array([c["p_context"] for c in rows])
     greedy = [c["greedy_arm"] for c in rows]
     best = [c["best_arm"] for c in rows]
-    ax.plot(p, [c["h"] for c in rows], color="0.3", lw=1, ls=":", label="h = E[V], eq. (4)")
+    ax.plot(p, [c["h"] for c in rows], color="0.3", lw=1, ls=":", label=r"$h = E[V]$, eq. (4)")
     ax.plot(p, [c["empirical_mean"][g] for c, g in zip(rows, greedy)], "o--", color=PALETTE[0],
-            label="E[V | mu], the arm that looks best")
+            label=r"$E[V \mid \mu]$, the arm that looks best")
     ax.plot(p, [c["true_value"][g] for c, g in zip(rows, greedy)], "o-", color=PALETTE[0],
-            label="E[V | do(mu)], the same arm")
+            label=r"$E[V \mid do(\mu)]$, the same arm")
     ax.plot(p, [c["true_value"][b] for c, b in zip(rows, best)], "s-", color=PALETTE[1],
-            label="E[V | do(mu)], the best arm")
+            label=r"$E[V \mid do(\mu)]$, the best arm")
     trap = [c["p_context"] for c in rows if c["trap"]]
     for x in trap:
         ax.axvspan(x - 0.02, x + 0.02, color="0.9", zorder=0)
