@@ -57,8 +57,12 @@ def plot_map_panel(ax: Axes, rows: Sequence[dict], x: str, y: str, title: str = 
         seen.add((i, j))
         grid[i, j] = min(max(r["estimate"], NORM.vmin), NORM.vmax)
         dark = abs(np.log(grid[i, j])) > 0.6 * np.log(NORM.vmax)
+        hatched = r.get("assumption_holds") is False
+        # on a hatched cell the numbers sit on a plain patch of the cell's colour, clear of the lines
+        box = dict(boxstyle="round,pad=0.15", lw=0, facecolor=plt.get_cmap("RdBu_r")(NORM(grid[i, j]))) \
+            if hatched else None
         ax.text(j, i, f"{r['estimate']:.2f}\n[{r['lo']:.2f}, {r['hi']:.2f}]", ha="center",
-                va="center", fontsize=FONT, color="white" if dark else "black", zorder=4)
+                va="center", fontsize=FONT, color="white" if dark else "black", zorder=4, bbox=box)
         if r.get("cap_matters"):
             ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2.4,
                                    edgecolor="black", zorder=3))
@@ -78,7 +82,8 @@ def plot_map_panel(ax: Axes, rows: Sequence[dict], x: str, y: str, title: str = 
     bar.minorticks_off()
     bar.set_label("regret ratio Alg. 1 / UCB", fontsize=FONT)
     bar.ax.tick_params(labelsize=FONT)
-    ax.legend(handles=[Patch(fill=False, edgecolor="black", lw=2.4, label="cap can help (derived)"),
+    ax.legend(handles=[Patch(fill=False, edgecolor="black", lw=2.4,
+                             label="cap acts for ≥ T/10 (derived)"),
                        Patch(fill=False, hatch="//", edgecolor="0.55", label="eq. (4) assumption fails")],
               loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=FONT, frameon=False)
 
@@ -101,17 +106,26 @@ def map_figure(rows: Sequence[dict], panels: dict[str, tuple[str, str]]) -> plt.
     return fig
 
 
+FLOOR = 1e-4
+"""the lowest regret ratio the intersected-bounds figure draws on its log axis"""
+
+
 def plot_intersected(ax: Axes, rows: Sequence[dict]) -> None:
     """Intersected bounds: the regret ratio (log scale, 95% interval) against the drivers' share,
     with the share of runs in which line 1 pruned the worse arm on a second axis."""
     if not rows:
         raise ValueError("rows is empty: nothing to draw")
     q = np.array([r["share"] for r in rows])
-    est = np.array([max(r["estimate"], 1e-4) for r in rows])
-    lo = np.array([max(r["lo"], 1e-4) for r in rows])
-    hi = np.array([max(r["hi"], 1e-4) for r in rows])
+    raw = np.array([r["estimate"] for r in rows])
+    est = np.maximum(raw, FLOOR)   # a log axis cannot show 0: ratios below the floor sit on it
+    lo = np.array([max(r["lo"], FLOOR) for r in rows])
+    hi = np.array([max(r["hi"], FLOOR) for r in rows])
     ax.errorbar(q, est, yerr=[est - lo, hi - est], marker="o", color=COLORS["causal_ucb"],
                 capsize=3, label="regret ratio Alg. 1 / UCB (95% interval)")
+    low = raw < FLOOR
+    if low.any():
+        ax.plot(q[low], est[low], "v", ms=9, color=COLORS["causal_ucb"], ls="none",
+                label="ratio below 10⁻⁴, drawn at 10⁻⁴")
     ax.axhline(1.0, color=COLORS["ucb"], lw=1, ls=":", label="plain UCB")
     ax.axvline(rows[0]["prune_threshold"], color="0.4", ls="--", lw=1.2,
                label="derived pruning threshold")
