@@ -22,7 +22,7 @@ from companion.bandit.model import example1
 from companion.paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from companion.racing.results import run_experiment
 from companion.racing.table2 import table2 as build_table2
-from companion.book.claims import p_relation
+from companion.book.claims import p_relation, source
 from companion.book.tables import PAPER_FIELDS, arm
 
 def example1_rows() -> list[dict]:
@@ -62,7 +62,8 @@ def claim_rows(result) -> list[dict]:
             rows.append({"result": f"Figure 2b, {label} ({result.profile}, {result.trials} trials, "
                                    f"Holm over these {len(claims)})",
                          "quantity": PAPER_CLAIMS.get(c.name, c.name),
-                         "paper": "holds (by its text)" if c.name in PAPER_CLAIMS else "not claimed",
+                         "paper": f"holds, by its words {source(c.name)}" if c.name in PAPER_CLAIMS
+                         else "not claimed",
                          "ours": c.verdict, "difference": np.nan,
                          "uncertainty": f"{c.statistic} = {c.estimate:.3g} [{c.lo:.3g}, {c.hi:.3g}], "
                                         f"Holm p {p_relation(c.holm_p)}"})
