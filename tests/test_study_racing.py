@@ -238,6 +238,13 @@ def test_the_long_curves_read_and_drawn():
     assert rows["line 6"]["halfway_at"] == math.inf and rows["line 6"]["budget"] == 300
     assert rows["best"]["halfway_at"] == 200 and np.isclose(rows["best"]["closed"], (0.345 - 0.2) / 0.14)
     assert rows["best"]["peak"] == (pytest.approx(0.345), 300.0) and rows["best"]["runs"] == 2
+    from companion.studies import search
+
+    said = tables.long_sentences(_long(), rows, 100, {"line 6": search.SCHEMES["sb3-rollouts"],
+                                                    "best": search.SCHEMES["ppo-replay+anchor"]})
+    assert "*line 6* does not reach it within 300 episodes" in said["reach"]
+    assert "*best* reaches it at episode 200, 2.0 times" in said["reach"]
+    assert "the scheme decides" in said["why"] and "a pull of 0.1 towards the clone" in said["why"]
     frame = tables.long_frame(rows)
     assert frame.loc["line 6", "episodes to halfway"] == "not within 300"
     assert frame.loc["best", "episodes to halfway"] == "200"

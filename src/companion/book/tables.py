@@ -588,3 +588,38 @@ def long_frame(rows: dict[str, dict]) -> pd.DataFrame:
                                              else f"not within {r['budget']:,.0f}"),
                      "runs": r["runs"]}
     return pd.DataFrame.from_dict(out, orient="index").rename_axis("scheme")
+
+
+def _pull(scheme) -> str:
+    return f", a pull of {scheme.anchor:g} towards the clone" if scheme.anchor else ", no pull towards the clone"
+
+
+def long_sentences(long: dict, rows: dict[str, dict], horizon: int, schemes: dict) -> dict[str, str]:
+    """Chapter 08's sentences on the long curves (:func:`companion.studies.search.long_curves`
+    and :func:`companion.studies.readout.long_rows`): where each mean curve reaches halfway
+    (``reach``), the share of the gap each closes at the end (``closed``), and how the two
+    schemes differ and whether the budget separates them (``why``); ``schemes`` maps a
+    scheme's name to its :class:`~companion.racing.finetune.Finetune`."""
+    def reach(name, r):
+        if not np.isfinite(r["halfway_at"]):
+            return f"*{name}* does not reach it within {r['budget']:,.0f} episodes"
+        return (f"*{name}* reaches it at episode {r['halfway_at']:,.0f}, "
+                f"{r['halfway_at'] / horizon:.1f} times the experiment's horizon")
+
+    chosen = long["chosen"]
+    others = [n for n in rows if n != chosen]
+    out = {"reach": "; ".join(reach(n, r) for n, r in rows.items()),
+           "closed": " and ".join(f"{r['closed']:.2f} ({n})" for n, r in rows.items())}
+    if not others:
+        out["why"] = "Only one scheme is shown: the search's best is line 6's own."
+        return out
+    a, b = schemes[chosen], schemes[others[0]]
+    split = np.isfinite(rows[others[0]]["halfway_at"]) != np.isfinite(rows[chosen]["halfway_at"])
+    out["why"] = (f"The two runs differ in the scheme alone: {chosen} updates every {a.update_every} episodes "
+                  f"({a.epochs} epochs at step size {a.lr:g}{_pull(a)}), {others[0]} every {b.update_every} "
+                  f"({b.epochs} epochs at {b.lr:g}{_pull(b)}). "
+                  + ("Within this budget the scheme decides how far line 6 gets, not the network or the start: "
+                     "the same clone, on the same episodes' seeds, reaches halfway with one scheme and not with "
+                     "the other." if split else
+                     "Both schemes end on the same side of halfway, so this budget does not separate them."))
+    return out
