@@ -229,3 +229,28 @@ def test_no_float_noise_in_tables(driver, page: Path):
                                   ".map(c => c.textContent)")
     bad = sorted({m.group(0) for c in cells for m in NOISE.finditer(c)})
     assert not bad, f"{page.name}: numbers with four leading zeros (tables.figures writes them 9.8 × 10⁻⁵): {bad}"
+
+
+# ---- every figure is numbered --------------------------------------------------------------------
+
+UNNUMBERED_JS = r"""
+// every drawn figure of a chapter (a matplotlib image or a plotly figure in a cell's output)
+// sits in a numbered <figure> whose caption says "Fig. N"
+const out = [];
+document.querySelectorAll('article div.cell_output img, article div.cell_output div.plotly-graph-div')
+  .forEach(el => {
+    const fig = el.closest('figure');
+    const cap = fig && fig.querySelector('figcaption');
+    if (!cap || !/Fig\.\s*\d+/.test(cap.textContent)) {
+      out.push((el.getAttribute('alt') || el.className || el.tagName).slice(0, 60));
+    }
+  });
+return out;
+"""
+
+
+@pytest.mark.parametrize("page", pages("numbered figures"))
+def test_every_figure_is_numbered_with_a_caption(driver, page: Path):
+    open_page(driver, page)
+    bad = driver.execute_script(UNNUMBERED_JS)
+    assert not bad, f"{page.name}: figures without a numbered caption: {bad}"
