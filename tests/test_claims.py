@@ -329,3 +329,24 @@ def test_the_power_and_holm_of_statsmodels_agree_with_the_exact_rules():
     manual = np.empty(7)
     manual[order] = np.minimum(1, steps)
     assert np.allclose(holm(p), manual, rtol=0, atol=1e-15)
+
+
+def test_the_two_lists_print_apart_with_the_papers_words():
+    """The paper's claims and the book's own tests as two labelled tables, each named with
+    its Holm family's size; the paper's carry the words they test, the book's do not."""
+    from companion.book import claims as report
+    from companion.racing import results
+    from standins import synthetic_result
+
+    lists = synthetic_result().claim_lists()
+    (h1, t1), (h2, t2) = report.list_tables(lists)
+    assert h1 == f"The paper's claims about Fig. 2b (Holm over these {len(lists[results.PAPER])})"
+    assert h2.startswith("The book's own tests (Holm over these")
+    words = t1.data["the paper's words"]
+    assert all(w.startswith("“") for w in words) and "the paper's words" not in t2.data
+    (_, c1), _ = report.list_tables(lists, compact=True)
+    assert list(c1.data.columns) == ["the paper's words", "effect", "95% interval", "verdict", "Holm p"]
+    both = report.lists_frame(lists)
+    assert both.index.names == ["list", "claim"] and len(both) == sum(map(len, lists.values()))
+    text = report.lists_summary(lists)
+    assert text.index("**The paper's") < text.index("**The book's") and "The paper: “" in text

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
-from companion.book.tables import figures
+from companion.book.tables import figures, wrapped
 from companion.stats import Claim, adjusted
 
 MISSING = "—"
@@ -74,20 +74,48 @@ def lists_frame(lists: Mapping[str, Sequence[Claim]]) -> pd.DataFrame:
     """Two labelled lists in one table: rows (list, claim), the list's label saying that
     it is its own Holm family, and for the paper's claims the words they test."""
     parts = []
-    for label, claims in lists.items():
+    for name, claims in lists.items():
         f = frame(claims)
         f.insert(0, "the paper's words", [source(n) for n in f.index])
-        f.index = pd.MultiIndex.from_product([[f"{label} (Holm over these {len(f)})"], f.index],
-                                             names=["list", "claim"])
+        f.index = pd.MultiIndex.from_product([[label(name, claims)], f.index], names=["list", "claim"])
         parts.append(f)
     return pd.concat(parts)
+
+
+def label(name: str, claims: Sequence[Claim]) -> str:
+    """A list's heading: its name, capitalised, and the size of its Holm family."""
+    return f"{name[:1].upper() + name[1:]} (Holm over these {len(claims)})"
+
+
+def list_tables(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> list[tuple[str, object]]:
+    """Each list as ``(heading, table)``, the table every cell's full text, wrapped
+    (:func:`companion.book.tables.wrapped`); a list that quotes the paper gets the
+    column of its words. ``compact`` keeps the words, the effect, its interval, the
+    verdict and the Holm p (the landing page)."""
+    out = []
+    for name, claims in lists.items():
+        f = frame(claims)
+        if any(c.name in SOURCES for c in claims):
+            f.insert(0, "the paper's words", [source(n) for n in f.index])
+        if compact:
+            f = f[[c for c in ("the paper's words", "effect", "95% interval", "verdict", "Holm p") if c in f]]
+        out.append((label(name, claims), wrapped(f.rename_axis("claim"))))
+    return out
+
+
+def show_lists(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> None:
+    """Display :func:`list_tables` in a notebook: each list's bold heading, then its table."""
+    from IPython.display import Markdown, display
+
+    for heading, table in list_tables(lists, compact):
+        display(Markdown(f"**{heading}**"))
+        display(table)
 
 
 def lists_summary(lists: Mapping[str, Sequence[Claim]]) -> str:
     """The two lists as Markdown: a bold label per list (its own Holm family), then its
     bullets (:func:`summary`)."""
-    return "\n\n".join(f"**{label[:1].upper() + label[1:]}** (Holm over these {len(claims)}):\n\n{summary(claims)}"
-                        for label, claims in lists.items())
+    return "\n\n".join(f"**{label(name, claims)}**:\n\n{summary(claims)}" for name, claims in lists.items())
 
 
 def summary(claims: Sequence[Claim]) -> str:
