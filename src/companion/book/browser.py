@@ -7,9 +7,10 @@ import os
 import shutil
 
 
-def new_driver(home: str, width: int = 1280, height: int = 1600):
+def new_driver(home: str, width: int = 1280, height: int = 1600, page_load_strategy: str | None = None):
     """A headless Chromium that makes no network lookups of its own and keeps its profile,
-    crash reports and caches under ``home`` (a temporary folder), not in the user's."""
+    crash reports and caches under ``home`` (a temporary folder), not in the user's.
+    ``page_load_strategy="none"`` makes ``get`` return at once (the caller polls)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -24,6 +25,8 @@ def new_driver(home: str, width: int = 1280, height: int = 1600):
                  f"--user-data-dir={os.path.join(home, 'profile')}"):
         opts.add_argument(flag)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    if page_load_strategy:
+        opts.page_load_strategy = page_load_strategy
     env = dict(os.environ, HOME=home, XDG_CONFIG_HOME=os.path.join(home, ".config"),
                XDG_CACHE_HOME=os.path.join(home, ".cache"))
     return webdriver.Chrome(service=Service(chromedriver, env=env), options=opts)

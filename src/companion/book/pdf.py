@@ -35,23 +35,41 @@ ATTEMPTS = 3
 """prints tried, each in a fresh browser, before make pdf gives up"""
 
 
+WAIT = 300
+"""seconds a print waits for MathJax and the images"""
+
+
+def _ready(driver) -> bool:
+    """:data:`READY`, or False while the renderer is too busy to answer (ChromeDriver gives
+    up on a renderer after 10 s: on a loaded machine, laying out the 140-page page can
+    take longer, which is no failure of the page)."""
+    from selenium.common.exceptions import TimeoutException
+
+    try:
+        return bool(driver.execute_script(READY))
+    except TimeoutException:
+        return False
+
+
 def _print(page: Path) -> bytes | None:
     """The page printed to PDF (A4, backgrounds on) by a fresh headless Chromium, once
-    MathJax and the images are done; None if they are not done within 180 s."""
+    MathJax and the images are done; None if they are not done within :data:`WAIT` s.
+    The page is opened without waiting for its load (``page_load_strategy="none"``) and
+    then polled, so a renderer busy for longer than ChromeDriver's 10 s is waited for."""
     from selenium.webdriver.common.print_page_options import PrintOptions
 
     with tempfile.TemporaryDirectory(prefix="chromium-") as home:
-        driver = new_driver(home)
+        driver = new_driver(home, page_load_strategy="none")
         try:
             driver.set_page_load_timeout(600)
             driver.set_script_timeout(600)
             driver.command_executor.set_timeout(600)
             driver.get(page.as_uri())
-            deadline = time.time() + 180
-            while not driver.execute_script(READY):
+            deadline = time.time() + WAIT
+            while not _ready(driver):
                 if time.time() > deadline:
                     return None
-                time.sleep(0.5)
+                time.sleep(1.0)
             opts = PrintOptions()
             opts.background = True
             opts.page_width, opts.page_height = 21.0, 29.7  # A4, in cm
@@ -81,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         return 1
     if pdf is None:
-        print("the page did not finish typesetting within 180 s", file=sys.stderr)
+        print(f"the page did not finish typesetting within {WAIT} s", file=sys.stderr)
         return 1
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_bytes(pdf)
