@@ -344,6 +344,8 @@ def test_the_two_lists_print_apart_with_the_papers_words():
     assert h2.startswith("The book's own tests (Holm over these")
     words = t1.data["the paper's words"]
     assert all(w.startswith("“") for w in words) and "the paper's words" not in t2.data
+    assert list(t1.data.columns) == ["the paper's words", "effect", "95% interval", "verdict", "Holm p",
+                                     "trials for 80% power"]
     (_, c1), _ = report.list_tables(lists, compact=True)
     assert list(c1.data.columns) == ["the paper's words", "effect", "95% interval", "verdict", "Holm p"]
     both = report.lists_frame(lists)

@@ -90,15 +90,18 @@ def label(name: str, claims: Sequence[Claim]) -> str:
 def list_tables(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> list[tuple[str, object]]:
     """Each list as ``(heading, table)``, the table every cell's full text, wrapped
     (:func:`companion.book.tables.wrapped`); a list that quotes the paper gets the
-    column of its words. ``compact`` keeps the words, the effect, its interval, the
-    verdict and the Holm p (the landing page)."""
+    column of its words. Each table keeps the words, the effect, its interval, the verdict,
+    the Holm p and the trials for 80% power (the statistic and the trial count, the same
+    for every claim, are said in the text: seven columns do not fit the book's column);
+    ``compact`` drops the power too (the landing page)."""
+    keep = ["the paper's words", "effect", "95% interval", "verdict", "Holm p"]
+    keep += [] if compact else ["trials for 80% power"]
     out = []
     for name, claims in lists.items():
         f = frame(claims)
         if any(c.name in SOURCES for c in claims):
             f.insert(0, "the paper's words", [source(n) for n in f.index])
-        if compact:
-            f = f[[c for c in ("the paper's words", "effect", "95% interval", "verdict", "Holm p") if c in f]]
+        f = f[[c for c in keep if c in f]]
         out.append((label(name, claims), wrapped(f.rename_axis("claim"))))
     return out
 
