@@ -102,7 +102,10 @@ def list_tables(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> 
         if any(c.name in SOURCES for c in claims):
             f.insert(0, "the paper's words", [source(n) for n in f.index])
         f = f[[c for c in keep if c in f]]
-        out.append((label(name, claims), wrapped(f.rename_axis("claim"))))
+        # the numbers never wrap (the words and the claim's name take the breaks)
+        table = wrapped(f.rename_axis("claim")).set_properties(
+            subset=[c for c in ("effect", "95% interval", "Holm p") if c in f], **{"white-space": "nowrap"})
+        out.append((label(name, claims), table))
     return out
 
 
