@@ -70,11 +70,15 @@ book: $(STAMP)
 	  echo "  if the change is deliberate: $(PY) -m companion check --profile full --update, and commit the file"; exit 1; }
 
 # Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its
-# seed), pooled, into results/draws-full.json: commit the file. About half an hour on this
-# 2-core machine (measured: 28 minutes, the draw of seed 0 already cached). make book shows it only while its draw 0 is the build's own (companion.studies.draws).
+# seed), pooled, into results/draws-full-<machine>.json (one file per kind of CPU: other kernels
+# train other experts): commit the file. About half an hour on this 2-core machine (measured:
+# 28 minutes, the draw of seed 0 already cached). make book shows this machine's file only
+# while its draw 0 is the build's own, and another machine's only if made by the same code
+# (companion.studies.draws.for_book).
 draws: $(STAMP)
 	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
-	  $(PY) -m companion draws --profile full --seeds 0 1 2 3 4 --json results/draws-full.json
+	  $(PY) -m companion draws --profile full --seeds 0 1 2 3 4 \
+	  --json "$$($(PY) -c 'from companion.studies import draws; print(draws.file("full"))')"
 
 # One PDF of the whole book, offline: the single-page HTML of the same executed notebooks
 # (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with

@@ -18,7 +18,7 @@ the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
 - *another draw*, when it differs. A machine that runs other kernels trains other
   experts (measured: an AMD and an Intel machine, same code and seed, moved 28 of 60
   numbers), so its build is one more draw of the pipeline. Each number is judged
-  against the spread of the draws in ``results/draws-<profile>.json``
+  against the spread of the draws in ``results/draws-<profile>-<machine>.json``
   (:mod:`companion.studies.draws`): within :data:`SPREAD` standard deviations of their
   mean, widened by the number's own statistical noise (:data:`TOLERANCES`); a verdict
   must be one the draws gave, or *not established*. Without a draws file the noise
@@ -59,9 +59,18 @@ def path(config: profiles.Config | str | None = None) -> Path:
     return FOLDER / f"reference-{profiles.resolve(config).profile}.json"
 
 
-def draws_path(config: profiles.Config | str | None = None) -> Path:
-    """``results/draws-<profile>.json``, written by ``python -m companion draws --json``."""
-    return FOLDER / f"draws-{profiles.resolve(config).profile}.json"
+def draws_path(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path | None:
+    """The draws that judge a build from another machine: the draws file of the kind of
+    CPU of ``fingerprint`` (this machine's by default) if there is one
+    (:func:`companion.studies.draws.file`, written by ``make draws``), else the newest of
+    another kind's, else None."""
+    from companion.studies import draws
+
+    mine = draws.file(config, fingerprint)
+    if mine.exists():
+        return mine
+    others = draws.files(config)
+    return max(others, key=lambda p: json.loads(p.read_text()).get("provenance", {}).get("date", "")) if others else None
 
 
 def provenance() -> dict[str, str]:
@@ -217,7 +226,7 @@ def _claim(name: str, d: dict) -> Claim:
 
 
 def draws_block(doc: dict) -> str:
-    """The README's summary of the draws (``results/draws-full.json``): the trap's count and,
+    """The README's summary of the draws (``results/draws-full-<machine>.json``): the trap's count and,
     per claim, the draws in which it holds and its verdict pooled over them."""
     p = doc["pooled"]
     lines = [f"Over {p['draws']} draws of the whole racing chain (pipeline seeds "
@@ -262,8 +271,8 @@ def sync_readme(check: bool = False, readme: Path = README, reference: Path | No
     if text.count(BEGIN) != 1 or text.count(END) != 1:
         raise ValueError(f"{readme} must hold the claims block once, between {BEGIN!r} and {END!r}")
     ref = json.loads((reference or path("full")).read_text())
-    draws_file = draws_path("full")
-    draws_doc = json.loads(draws_file.read_text()) if reference is None and draws_file.exists() else None
+    draws_file = draws_path("full", ref.get("numerics"))   # the draws of the reference's machine
+    draws_doc = json.loads(draws_file.read_text()) if reference is None and draws_file is not None else None
     start, stop = text.index(BEGIN), text.index(END) + len(END)
     new = text[:start] + readme_block(ref, draws_doc) + text[stop:]
     if new != text and not check:

@@ -29,7 +29,7 @@ import numpy as np
 
 from companion import stats
 from companion.paper import PAPER_TABLE2
-from companion.pipeline import numerics, profiles
+from companion.pipeline import artifacts, numerics, profiles
 from companion.pipeline.artifacts import REPO
 from companion.pipeline.display import show_progress
 from companion.racing import experts
@@ -43,8 +43,8 @@ class DrawsBudget:
     seeds: tuple[int, ...]
     """the pipeline seeds (0 is the draw the rest of the book shows)"""
     live: bool
-    """computed when the chapter runs (else read from ``results/draws-<profile>.json``,
-    which ``make draws`` writes: five full draws take about an hour here)"""
+    """computed when the chapter runs (else read from ``results/draws-<profile>-<machine>.json``,
+    which ``make draws`` writes: five full draws take about half an hour here)"""
 
 
 BUDGETS = {"ci": DrawsBudget(seeds=(0, 1, 2), live=True), "full": DrawsBudget(seeds=(0, 1, 2, 3, 4), live=False)}
@@ -52,6 +52,28 @@ BUDGETS = {"ci": DrawsBudget(seeds=(0, 1, 2), live=True), "full": DrawsBudget(se
 READINGS = {"experts": "expert_value", "clones": "true_value"}
 """the two readings of Table 2's true value: the experts run without their context (the
 paper's) and their clones, the basis policies the learner deploys"""
+
+
+CODE_MODULES = ("companion.racing.experts", "companion.racing.table2", "companion.racing.results")
+"""the modules whose import closure is the code a draw runs"""
+
+
+def code() -> str:
+    """One digest of the code a draw runs (:data:`CODE_MODULES` and every package module
+    they import, :func:`companion.pipeline.artifacts.code_key`). A draws file made on
+    another machine cannot be checked against this build by its numbers (other kernels,
+    other numbers), so it carries this digest instead."""
+    keys: dict[str, str] = {}
+    for m in CODE_MODULES:
+        keys |= artifacts.code_key(m)
+    return artifacts.artifact_key(keys)
+
+
+def machine(fingerprint: dict | None = None) -> str:
+    """The kind of CPU of a numerics fingerprint (this process's by default), as a draws
+    file names it: ``<vendor>-<widest vector extension>``, e.g. ``AuthenticAMD-avx2``."""
+    fp = numerics.fingerprint() if fingerprint is None else fingerprint
+    return f"{fp['cpu_vendor']}-{fp['cpu_isa']}"
 
 
 def trap(t, reading: str) -> bool:
@@ -68,7 +90,7 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
     bundle = experts.expert_bundle(config, progress=progress)
     t = table2(config, progress=progress)
     result = run_experiment(config, progress=progress, sensitivity_study=False)
-    return {"seed": config.seed, "profile": config.profile, "numerics": numerics.fingerprint(),
+    return {"seed": config.seed, "profile": config.profile, "numerics": numerics.fingerprint(), "code": code(),
             "experts": {str(u): {"accepted": bundle.accepted(u), "runs_needed": bundle.runs_needed(u),
                                  "own_track_return": bundle.report[u]["mean_return"],
                                  "reference": bundle.report[u]["reference"],
@@ -94,9 +116,15 @@ def draws(config: profiles.Config | str | None = None, seeds: Sequence[int] = (0
     return [draw(c, progress) for c in configs]
 
 
-def file(config: profiles.Config | str | None = None) -> Path:
-    """``results/draws-<profile>.json`` in the repository."""
-    return REPO / "results" / f"draws-{profiles.resolve(config).profile}.json"
+def file(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path:
+    """``results/draws-<profile>-<machine>.json`` in the repository: the draws made on the
+    kind of CPU of ``fingerprint`` (:func:`machine`; this machine's by default)."""
+    return REPO / "results" / f"draws-{profiles.resolve(config).profile}-{machine(fingerprint)}.json"
+
+
+def files(config: profiles.Config | str | None = None) -> list[Path]:
+    """Every draws file of the profile in the repository, one per kind of CPU."""
+    return sorted((REPO / "results").glob(f"draws-{profiles.resolve(config).profile}-*.json"))
 
 
 def _same(a: dict, b: dict) -> bool:
@@ -106,27 +134,44 @@ def _same(a: dict, b: dict) -> bool:
 
 def for_book(config: profiles.Config | str | None = None, progress: bool | None = None) -> dict:
     """The draws of the profile's :data:`BUDGETS`, as the draws chapter shows them:
-    ``{"source", "summaries", "pooled", "provenance"}``. Live draws are computed (cached
-    stages); otherwise they are read from :func:`file`, and only if its draw of this
-    build's pipeline seed equals this build exactly (``source`` ``"file"``). A file made by
-    other code or on another machine is ``"stale"``, a missing one ``"missing"``; neither
-    is shown as this build's."""
+    ``{"source", "summaries", "pooled", "provenance", "path", "fresh"}``. ``source`` says
+    where they come from:
+
+    - ``"computed"``: live draws, computed as the chapter runs (cached stages);
+    - ``"file"``: this machine's :func:`file`, whose draw of this build's pipeline seed
+      equals this build exactly;
+    - ``"other machine"``: no file of this kind of CPU, but one made on another kind with
+      this build's code (:func:`code`). Its draws are shown as that machine's; this
+      build's own draw (``fresh``) is one more draw beside them, since other kernels train
+      other experts;
+    - ``"stale"``: a file made by other code, or this machine's file whose draw differs
+      from this build; ``"missing"``: none. Neither is shown."""
     config = profiles.resolve(config)
     b = config.budget(BUDGETS)
     if b.live:
         summaries = draws(config, b.seeds, progress=progress)
         return {"source": "computed", "summaries": summaries, "pooled": pooled(summaries), "provenance": None}
     path = file(config)
-    if not path.exists():
+    others = [p for p in files(config) if p != path]
+    if not path.exists() and not others:
         return {"source": "missing", "summaries": [], "pooled": None, "provenance": None, "path": str(path)}
-    doc = json.loads(path.read_text())
-    mine = [d for d in doc["draws"] if d["seed"] == config.seed]
     fresh = draw(config, progress)
-    if not mine or not _same(mine[0]["headline"], fresh["headline"]):
-        return {"source": "stale", "summaries": [], "pooled": None, "provenance": doc.get("provenance"),
-                "path": str(path)}
-    return {"source": "file", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
-            "provenance": doc.get("provenance"), "path": str(path)}
+    if path.exists():
+        doc = json.loads(path.read_text())
+        mine = [d for d in doc["draws"] if d["seed"] == config.seed]
+        if not mine or not _same(mine[0]["headline"], fresh["headline"]):
+            return {"source": "stale", "summaries": [], "pooled": None, "provenance": doc.get("provenance"),
+                    "path": str(path)}
+        return {"source": "file", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
+                "provenance": doc.get("provenance"), "path": str(path), "fresh": fresh}
+    docs = [(p, json.loads(p.read_text())) for p in others]
+    same = [(p, d) for p, d in docs if all(x.get("code") == fresh["code"] for x in d["draws"])]
+    if not same:
+        return {"source": "stale", "summaries": [], "pooled": None, "provenance": docs[-1][1].get("provenance"),
+                "path": str(docs[-1][0])}
+    p, doc = max(same, key=lambda pd: pd[1].get("provenance", {}).get("date", ""))
+    return {"source": "other machine", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
+            "provenance": doc.get("provenance"), "path": str(p), "fresh": fresh}
 
 
 def _over_draws(name: str, first: dict, x: np.ndarray) -> stats.Claim:
