@@ -35,7 +35,8 @@ $(STAMP): environment.lock pyproject.toml
 	touch $(STAMP)
 
 # jupyter-cache re-executes a chapter only when its own cells change; a chapter's output
-# also depends on the package, so a changed src/companion or lock re-executes every chapter
+# also depends on the package and on the committed results it reads (the reference file,
+# the draws files), so a changed src/companion, results/ or lock re-executes every chapter
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
 # is built (python -m companion all, two processes where the work splits) while the chapters
 # run, up to four at a time, into the build's jupyter-cache (companion.book.chapters):
@@ -48,9 +49,9 @@ $(STAMP): environment.lock pyproject.toml
 # moved beyond its tolerance fails the build with the table of differences.
 book: $(STAMP)
 	@start=$$(date +%s); \
-	digest=$$(find src/companion -name '*.py' | sort | xargs cat environment.lock | sha256sum | cut -c1-16); \
+	digest=$$(find src/companion results -name '*.py' -o -name '*.json' | sort | xargs cat environment.lock | sha256sum | cut -c1-16); \
 	if [ ! -f _build/.src-digest ] || [ "$$(cat _build/.src-digest)" != "$$digest" ]; then \
-	  echo "make book: src/companion or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
+	  echo "make book: src/companion, results/ or environment.lock changed since the last successful build (or none is known): every chapter is re-executed"; \
 	  rm -rf _build/.jupyter_cache _build/.doctrees; fi; \
 	mkdir -p _build; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
