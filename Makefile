@@ -45,7 +45,8 @@ $(STAMP): environment.lock pyproject.toml
 # without slowing the stages down. The reproduction chapter, which tabulates
 # the stages' costs, runs once they are all built; jupyter-book renders the chapters from
 # the cache. Then the fresh
-# results are compared with results/reference-full.json (companion.reference): a result that
+# results are compared with results/reference-full-<machine>.json (companion.reference; this
+# kind of CPU's file, else another kind's in the cross-machine mode): a result that
 # moved beyond its tolerance fails the build with the table of differences.
 book: $(STAMP)
 	@start=$$(date +%s); \
@@ -67,7 +68,7 @@ book: $(STAMP)
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full || { \
-	  echo "make book: results moved beyond tolerance of results/reference-full.json (table above);"; \
+	  echo "make book: results moved beyond tolerance of the reference file named above;"; \
 	  echo "  if the change is deliberate: $(PY) -m companion check --profile full --update, and commit the file"; exit 1; }
 
 # Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from companion.book import cli
+from companion.book import cli, reference
 
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
@@ -21,8 +21,14 @@ EXTRA_ARGS = {"readme": ["--check"],   # a test must not rewrite the README
 def test_each_stage_runs_under_ci(stage, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("COMPANION_JOBS", "2")      # the real environment exists in worker processes
     out = tmp_path / f"{stage}.json"
-    assert cli.main([stage, "--profile", "ci", "--json", str(out), *EXTRA_ARGS.get(stage, [])]) == 0
+    rc = cli.main([stage, "--profile", "ci", "--json", str(out), *EXTRA_ARGS.get(stage, [])])
     doc = json.loads(out.read_text())
+    if stage == "check" and not reference.path("ci").exists():
+        # a kind of CPU with no reference of its own: one more draw, which the ci profile's
+        # few trials may move beyond the noise of another kind's numbers (the table says so)
+        assert rc in (0, 1) and doc["mode"].startswith("another machine"), (rc, doc["mode"])
+    else:
+        assert rc == 0
     assert EXPECTED_KEYS[stage] <= set(doc), set(doc)
     assert f"json: {out}" in capsys.readouterr().out
 

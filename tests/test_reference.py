@@ -153,13 +153,32 @@ def test_transfer_frame_marks_censored_counts():
 
 
 def test_the_readme_quotes_the_committed_full_results():
-    """README.md's list of claims is generated from results/reference-full.json; a reference
+    """README.md's list of claims is generated from the newest reference-full-<machine>.json; a reference
     rewritten without the README (or a README edited by hand) fails here."""
     assert reference.sync_readme(check=True), "run: python -m companion readme"
 
 
+def test_a_kind_of_cpu_is_checked_against_its_own_reference(tmp_path, monkeypatch):
+    from companion.studies import draws
+
+    intel = {"cpu_vendor": "GenuineIntel", "cpu_isa": "avx512"}
+    amd = {"cpu_vendor": "AuthenticAMD", "cpu_isa": "avx2"}
+    monkeypatch.setattr(reference, "FOLDER", tmp_path)
+    assert reference.path("ci", amd).name == "reference-ci-AuthenticAMD-avx2.json"
+    assert reference.current("ci") is None and reference.latest("ci") is None
+    for fp, date in ((intel, "2026-12-01 10:00:00"), (amd, "2026-12-20 10:00:00")):
+        reference.path("ci", fp).write_text(json.dumps({"provenance": {"date": date}}))
+    reference.path("full", intel).write_text("{}")
+    assert reference.paths("ci") == [reference.path("ci", amd), reference.path("ci", intel)]
+    machine = draws.machine
+    for here, expected in ((intel, intel), (amd, amd), ({"cpu_vendor": "Other", "cpu_isa": "x"}, amd)):
+        monkeypatch.setattr(draws, "machine", lambda fp=None, here=here: machine(here if fp is None else fp))
+        assert reference.current("ci") == reference.path("ci", expected)   # its own, else the newest
+    assert reference.latest("ci") == reference.path("ci", amd)
+
+
 def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
-    ref = json.loads(reference.path("full").read_text())
+    ref = json.loads(reference.latest("full").read_text())
     name = next(iter(ref["claims"]))
     ref["claims"][name]["verdict"] = "refuted" if ref["claims"][name]["verdict"] != "refuted" else "holds"
     (tmp_path / "ref.json").write_text(json.dumps(ref))

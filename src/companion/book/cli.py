@@ -165,7 +165,7 @@ def cmd_all(args) -> int:
 
 def cmd_check(args) -> int:
     ok, diff = reference.check(args.config, update=args.update)
-    target = reference.path(args.config)
+    target = diff.attrs.get("reference", reference.path(args.config))
     if args.update:
         print(f"reference results written: {target}")
         return 0
@@ -185,9 +185,11 @@ def cmd_readme(args) -> int:
     _write_json(args, {"current": current})
     if args.check:
         print("README.md's claims are current" if current else
-              "README.md's claims differ from results/reference-full.json: run python -m companion readme")
+              "README.md's claims differ from the newest results/reference-full-<machine>.json: "
+              "run python -m companion readme")
         return 0 if current else 1
-    print("README.md's claims " + ("were already current" if current else "rewritten from results/reference-full.json"))
+    print("README.md's claims " + ("were already current" if current else
+                                   f"rewritten from {reference.latest('full')}"))
     return 0
 
 
@@ -201,8 +203,8 @@ STAGES: dict[str, tuple[Callable, str]] = {
     "study": (cmd_study, "when do the causal bounds help? the bandit map and the racing map"),
     "draws": (cmd_draws, "the racing chain under several pipeline seeds, each draw and pooled"),
     "all": (cmd_all, "every cached stage the chapters load, in order (make book runs it first)"),
-    "check": (cmd_check, "compare this build's results with results/reference-<profile>.json"),
-    "readme": (cmd_readme, "write README.md's list of claims from results/reference-full.json"),
+    "check": (cmd_check, "compare this build's results with results/reference-<profile>-<machine>.json"),
+    "readme": (cmd_readme, "write README.md's list of claims from the newest results/reference-full-<machine>.json"),
 }
 """Stage name -> (function, one-line description)."""
 

@@ -1,18 +1,22 @@
 """The reference results: the numbers ``make book`` (and ``make test``) hold themselves to.
 
-``results/reference-<profile>.json`` in the repository holds the headline results of one
-profile: the Table 2 analogue, the oracle and start values, each method's statistics
+``results/reference-<profile>-<machine>.json`` in the repository holds the headline
+results of one profile as one kind of CPU computed them (``<machine>`` as
+:func:`companion.studies.draws.machine` names it, e.g. ``AuthenticAMD-avx2``): the Table 2 analogue, the oracle and start values, each method's statistics
 (:meth:`companion.racing.results.TransferResult.table`) and every claim with its interval and
 verdict. :func:`check` computes the same numbers from the cache (building what is
 missing) and compares them: a difference beyond :data:`TOLERANCES`, or a changed verdict,
 fails with a table of every difference. A deliberate change of results rewrites the file
-(``python -m companion check --profile full --update``) in the same commit, so the git
-history of that file is the history of the companion's results.
+(``python -m companion check --profile full --update``, which writes this machine's file)
+in the same commit, so the git history of those files is the history of the companion's
+results. A build is checked against its own kind's file when there is one, else against
+the newest of another kind's.
 
 Two modes, chosen by the numerics fingerprint (:func:`companion.pipeline.numerics.fingerprint`:
 the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
 
-- *exact*, when the fresh build's fingerprint is the reference's. The pipeline is then
+- *exact*, when the fresh build's fingerprint is the reference's (a machine of a kind
+  that has its own reference file). The pipeline is then
   bit-identical (seeded, one torch thread per process), so every number must be equal
   and any difference is a change of code.
 - *another draw*, when it differs. A machine that runs other kernels trains other
@@ -54,9 +58,38 @@ SPREAD = 3.0
 from their mean"""
 
 
-def path(config: profiles.Config | str | None = None) -> Path:
-    """``results/reference-<profile>.json``."""
-    return FOLDER / f"reference-{profiles.resolve(config).profile}.json"
+def path(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path:
+    """``results/reference-<profile>-<machine>.json``: the reference of the kind of CPU of
+    ``fingerprint`` (this machine's by default), the file ``check --update`` writes."""
+    from companion.studies import draws
+
+    return FOLDER / f"reference-{profiles.resolve(config).profile}-{draws.machine(fingerprint)}.json"
+
+
+def paths(config: profiles.Config | str | None = None) -> list[Path]:
+    """Every reference file of the profile in the repository, one per kind of CPU."""
+    return sorted(FOLDER.glob(f"reference-{profiles.resolve(config).profile}-*.json"))
+
+
+def _date(p: Path) -> str:
+    return json.loads(p.read_text()).get("provenance", {}).get("date", "")
+
+
+def current(config: profiles.Config | str | None = None) -> Path | None:
+    """The reference a build is checked against: this kind of CPU's file if there is one
+    (the exact mode), else the newest of another kind's (another draw), else None."""
+    mine = path(config)
+    if mine.exists():
+        return mine
+    others = paths(config)
+    return max(others, key=_date) if others else None
+
+
+def latest(config: profiles.Config | str | None = None) -> Path | None:
+    """The newest reference file of the profile, whatever machine made it: the last
+    deliberate change of results, which the README quotes."""
+    found = paths(config)
+    return max(found, key=_date) if found else None
 
 
 def draws_path(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path | None:
@@ -172,15 +205,18 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     config = profiles.resolve(config)
     profile = config.profile
     fresh = collect(table2(config), run_experiment(config, sensitivity_study=False, progress=False))
-    target = Path(reference) if reference else path(config)
-    if update or not target.exists():
+    target = Path(reference) if reference else (path(config) if update else current(config))
+    if update or target is None or not target.exists():
+        target = Path(reference) if reference else path(config)
         target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(json.dumps(fresh, indent=1, sort_keys=True) + "\n")
+        target.write_text(json.dumps({**fresh, "provenance": provenance()}, indent=1, sort_keys=True) + "\n")
         if profile == "full" and reference is None:
             sync_readme()   # the README quotes the full profile's claims
         diff = compare(fresh, fresh)
+        diff.attrs["reference"] = str(target)
         return True, diff
     diff = judge(fresh, json.loads(target.read_text()), draws_path(config))
+    diff.attrs["reference"] = str(target)
     return bool(diff["ok"].all()), diff
 
 
@@ -212,7 +248,8 @@ def judge(fresh: dict, ref: dict, draws_file: Path | None = None) -> pd.DataFram
 
 
 README = REPO / "README.md"
-BEGIN = "<!-- claims: begin. Written by `python -m companion readme` from results/reference-full.json; do not edit by hand -->"
+BEGIN = ("<!-- claims: begin. Written by `python -m companion readme` from the newest "
+         "results/reference-full-<machine>.json; do not edit by hand -->")
 END = "<!-- claims: end -->"
 
 
@@ -265,12 +302,17 @@ def readme_block(ref: dict, draws_doc: dict | None = None) -> str:
 
 def sync_readme(check: bool = False, readme: Path = README, reference: Path | None = None) -> bool:
     """Rewrite the block between :data:`BEGIN` and :data:`END` in the README from
-    ``results/reference-full.json``; with ``check``, only report whether it is current.
+    the newest ``results/reference-full-<machine>.json`` (:func:`latest`) and its
+    machine's draws file; with ``check``, only report whether it is current.
     :returns: whether the README was (already) current."""
     text = readme.read_text()
     if text.count(BEGIN) != 1 or text.count(END) != 1:
         raise ValueError(f"{readme} must hold the claims block once, between {BEGIN!r} and {END!r}")
-    ref = json.loads((reference or path("full")).read_text())
+    source = reference or latest("full")
+    if source is None:
+        raise FileNotFoundError(f"no results/reference-full-<machine>.json in {FOLDER}: "
+                                "run python -m companion check --profile full --update")
+    ref = json.loads(source.read_text())
     draws_file = draws_path("full", ref.get("numerics"))   # the draws of the reference's machine
     draws_doc = json.loads(draws_file.read_text()) if reference is None and draws_file is not None else None
     start, stop = text.index(BEGIN), text.index(END) + len(END)
