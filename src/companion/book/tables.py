@@ -367,14 +367,18 @@ DRAW_TABLE2 = {"E[V|mu_k]": "E[V | μ]", "E[V|do(expert)]": "E[V | do(μ)], expe
 """the Table 2 values that the draws chapter sets beside the paper's, with their labels"""
 
 
+def draws_table2_label(key: str) -> str:
+    """The row label of a pooled Table 2 value, ``"mu_1 E[V|do(expert)]"`` -> ``"μ₁: E[V | do(μ)], experts"``."""
+    a, q = key.split(" ", 1)
+    return f"{arm(int(a.split('_')[1]))}: {DRAW_TABLE2[q]}"
+
+
 def draws_table2_frame(pooled: dict) -> pd.DataFrame:
     """Table 2 over the draws: per arm and value, each draw's number, the median and the
     spread (standard deviation) over draws, and the paper's."""
     rows = {}
     for key, v in pooled["table2"].items():
-        a, q = key.split(" ", 1)
-        name = f"{arm(int(a.split('_')[1]))}: {DRAW_TABLE2[q]}"
-        rows[name] = {**{f"seed {s}": figures(x) for s, x in zip(pooled["seeds"], v["per_draw"])},
+        rows[draws_table2_label(key)] = {**{f"seed {s}": figures(x) for s, x in zip(pooled["seeds"], v["per_draw"])},
                       "median": figures(v["median"]), "spread (sd)": figures(v["sd"], 2), "paper": figures(v["paper"])}
     return pd.DataFrame(rows).T
 
