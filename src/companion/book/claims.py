@@ -70,13 +70,21 @@ def frame(claims: Sequence[Claim]) -> pd.DataFrame:
     return pd.DataFrame.from_dict(rows, orient="index")
 
 
+def worded(claims: Sequence[Claim], always: bool = True) -> pd.DataFrame:
+    """:func:`frame` with the paper's words each claim tests as its first column (always,
+    or only when the list quotes the paper)."""
+    f = frame(claims)
+    if always or any(c.name in SOURCES for c in claims):
+        f.insert(0, "the paper's words", [source(n) for n in f.index])
+    return f
+
+
 def lists_frame(lists: Mapping[str, Sequence[Claim]]) -> pd.DataFrame:
     """Two labelled lists in one table: rows (list, claim), the list's label saying that
     it is its own Holm family, and for the paper's claims the words they test."""
     parts = []
     for name, claims in lists.items():
-        f = frame(claims)
-        f.insert(0, "the paper's words", [source(n) for n in f.index])
+        f = worded(claims)
         f.index = pd.MultiIndex.from_product([[label(name, claims)], f.index], names=["list", "claim"])
         parts.append(f)
     return pd.concat(parts)
@@ -98,9 +106,7 @@ def list_tables(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> 
     keep += [] if compact else ["trials for 80% power"]
     out = []
     for name, claims in lists.items():
-        f = frame(claims)
-        if any(c.name in SOURCES for c in claims):
-            f.insert(0, "the paper's words", [source(n) for n in f.index])
+        f = worded(claims, always=False)
         f = f[[c for c in keep if c in f]]
         # the numbers never wrap (the words and the claim's name take the breaks)
         table = wrapped(f.rename_axis("claim")).set_properties(
