@@ -165,7 +165,7 @@ def cmd_all(args) -> int:
 
 def cmd_check(args) -> int:
     ok, diff = reference.check(args.config, update=args.update)
-    target = diff.attrs.get("reference", reference.path(args.config))
+    target = diff.attrs["reference"]
     if args.update:
         print(f"reference results written: {target}")
         return 0

@@ -75,14 +75,18 @@ def _date(p: Path) -> str:
     return json.loads(p.read_text()).get("provenance", {}).get("date", "")
 
 
+def _own_else_newest(mine: Path, found: list[Path]) -> Path | None:
+    """``mine`` (this kind of CPU's file) if it exists, else the newest of ``found`` by
+    its provenance date, else None."""
+    if mine.exists():
+        return mine
+    return max(found, key=_date) if found else None
+
+
 def current(config: profiles.Config | str | None = None) -> Path | None:
     """The reference a build is checked against: this kind of CPU's file if there is one
     (the exact mode), else the newest of another kind's (another draw), else None."""
-    mine = path(config)
-    if mine.exists():
-        return mine
-    others = paths(config)
-    return max(others, key=_date) if others else None
+    return _own_else_newest(path(config), paths(config))
 
 
 def latest(config: profiles.Config | str | None = None) -> Path | None:
@@ -99,11 +103,7 @@ def draws_path(config: profiles.Config | str | None = None, fingerprint: dict | 
     another kind's, else None."""
     from companion.studies import draws
 
-    mine = draws.file(config, fingerprint)
-    if mine.exists():
-        return mine
-    others = draws.files(config)
-    return max(others, key=lambda p: json.loads(p.read_text()).get("provenance", {}).get("date", "")) if others else None
+    return _own_else_newest(draws.file(config, fingerprint), draws.files(config))
 
 
 def provenance() -> dict[str, str]:
@@ -205,7 +205,7 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     config = profiles.resolve(config)
     profile = config.profile
     fresh = collect(table2(config), run_experiment(config, sensitivity_study=False, progress=False))
-    target = Path(reference) if reference else (path(config) if update else current(config))
+    target = Path(reference) if reference else current(config)
     if update or target is None or not target.exists():
         target = Path(reference) if reference else path(config)
         target.parent.mkdir(parents=True, exist_ok=True)
