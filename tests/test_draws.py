@@ -6,8 +6,11 @@ from __future__ import annotations
 import copy
 import json
 
+import numpy as np
 import pytest
 
+from companion import stats
+from companion.book import reference, tables
 from companion.studies import draws
 
 INTEL = {"cpu_vendor": "GenuineIntel", "cpu_isa": "avx512", "torch": "x"}
@@ -93,3 +96,22 @@ def test_pooled_takes_the_draw_as_the_unit():
     # draws that disagree in sign establish nothing, whatever each draw's own verdict
     mixed = draws.pooled([_summary(s, e, AMD) for s, e in enumerate((0.10, -0.12, 0.11))])
     assert mixed["claims"]["less regret than direct imitation"]["verdict"] == "not established"
+
+
+def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it():
+    estimates = (0.10, -0.12, 0.11)
+    doc = {"draws": [_summary(s, e, AMD) for s, e in enumerate(estimates)]}
+    c = draws.pooled(doc["draws"])["claims"]["less regret than direct imitation"]
+    n = c["draws_needed"]
+    # a list of one claim here, so its Bonferroni level is 5%
+    assert n == stats.trials_needed(np.array(estimates)) > len(estimates)
+    assert draws.settle(c) == ("establish", n)   # the mean, 0.03, is on the claim's side
+    row = tables.draws_claims_frame(draws.pooled(doc["draws"])).iloc[0]
+    assert row["draws to settle it (80% power)"] == f"{int(n):,} draws to establish"
+    assert f"at this effect about {int(n):,} draws would establish it" in reference.draws_block(doc)
+    # an effect on the other side of the claim's threshold would refute it
+    assert draws.settle(dict(c, estimate=-0.03)) == ("refute", n)
+    # a claim that holds over its draws is settled: nothing to say
+    settled = {"draws": [_summary(s, e, AMD) for s, e in enumerate((0.10, 0.12, 0.11))]}
+    assert draws.settle(draws.pooled(settled["draws"])["claims"]["less regret than direct imitation"]) is None
+    assert "would establish" not in reference.draws_block(settled)

@@ -72,6 +72,25 @@ def open_page(driver, page: Path) -> None:
     time.sleep(0.3)
 
 
+@pytest.fixture(scope="module")
+def shown(driver):
+    """What a page shows, read once per page: one load (and MathJax's typesetting) serves
+    every check below, each of which reads its own part of it."""
+    seen: dict[Path, dict] = {}
+
+    def read(page: Path) -> dict:
+        if page not in seen:
+            open_page(driver, page)
+            run = driver.execute_script
+            seen[page] = {"width": run("return window.innerWidth"), "broken": run(BROKEN_JS, UNBROKEN),
+                          "labels": run(LABELS_JS), "prose code": run(PROSE_CODE_JS),
+                          "cells": run("return Array.from(document.querySelectorAll('article table td'))"
+                                       ".map(c => c.textContent)"),
+                          "unnumbered": run(UNNUMBERED_JS)}
+        return seen[page]
+    return read
+
+
 # ---- intervals and relations are never broken across lines -----------------------------------
 
 NUMBER = r"[-−]?\d[\d.,]*(?:\s×\s10[⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)?"
@@ -99,10 +118,9 @@ return out;
 
 
 @pytest.mark.parametrize("page", pages("unbroken"))
-def test_no_interval_or_relation_breaks_across_lines(driver, page: Path):
-    open_page(driver, page)
-    assert driver.execute_script("return window.innerWidth") == 1280
-    broken = driver.execute_script(BROKEN_JS, UNBROKEN)
+def test_no_interval_or_relation_breaks_across_lines(shown, page: Path):
+    assert shown(page)["width"] == 1280
+    broken = shown(page)["broken"]
     assert not broken, f"{page.name}: table cells broken inside an interval or a relation: {broken[:8]}"
 
 
@@ -178,9 +196,8 @@ return out;
 
 
 @pytest.mark.parametrize("page", pages("code labels"))
-def test_no_code_style_label(driver, page: Path):
-    open_page(driver, page)
-    texts = driver.execute_script(LABELS_JS)
+def test_no_code_style_label(shown, page: Path):
+    texts = shown(page)["labels"]
     bad = sorted({f"{kind}: {text.strip()[:70]}" for kind, text in texts if CODE_LABEL.search(text)})
     assert not bad, f"{page.name}: labels in code's spelling: {bad}"
 
@@ -209,11 +226,9 @@ CONSTANT = re.compile(r"^(?:budget|B|SB|bb|results|config|CONFIG)\.\w+$|^\w+\.[A
 
 
 @pytest.mark.parametrize("page", pages("budget names"))
-def test_no_budget_named_where_its_value_belongs(driver, page: Path):
-    open_page(driver, page)
+def test_no_budget_named_where_its_value_belongs(shown, page: Path):
     fields = budget_fields()
-    shown = driver.execute_script(PROSE_CODE_JS)
-    bad = sorted({c for c in shown if c in fields or CONSTANT.match(c)})
+    bad = sorted({c for c in shown(page)["prose code"] if c in fields or CONSTANT.match(c)})
     assert not bad, f"{page.name}: the prose names these where their values belong: {bad}"
 
 
@@ -223,11 +238,8 @@ NOISE = re.compile(r"(?<![\d.])-?0\.0000\d+")
 
 
 @pytest.mark.parametrize("page", pages("float noise"))
-def test_no_float_noise_in_tables(driver, page: Path):
-    open_page(driver, page)
-    cells = driver.execute_script("return Array.from(document.querySelectorAll('article table td'))"
-                                  ".map(c => c.textContent)")
-    bad = sorted({m.group(0) for c in cells for m in NOISE.finditer(c)})
+def test_no_float_noise_in_tables(shown, page: Path):
+    bad = sorted({m.group(0) for c in shown(page)["cells"] for m in NOISE.finditer(c)})
     assert not bad, f"{page.name}: numbers with four leading zeros (tables.figures writes them 9.8 × 10⁻⁵): {bad}"
 
 
@@ -250,7 +262,6 @@ return out;
 
 
 @pytest.mark.parametrize("page", pages("numbered figures"))
-def test_every_figure_is_numbered_with_a_caption(driver, page: Path):
-    open_page(driver, page)
-    bad = driver.execute_script(UNNUMBERED_JS)
+def test_every_figure_is_numbered_with_a_caption(shown, page: Path):
+    bad = shown(page)["unnumbered"]
     assert not bad, f"{page.name}: figures without a numbered caption: {bad}"

@@ -39,6 +39,7 @@ import pandas as pd
 
 from companion.pipeline import numerics
 from companion.pipeline.artifacts import REPO
+from companion.book import tables
 from companion.book.claims import fmt, lists_summary
 from companion.racing.results import FAMILIES, family
 from companion.stats import Claim
@@ -262,10 +263,25 @@ def _claim(name: str, d: dict) -> Claim:
     return Claim(**fields)
 
 
+def _settle(c: dict) -> str:
+    """For a claim pooled over draws and not established: how many draws would settle it
+    at its observed effect (:func:`companion.studies.draws.settle`); nothing otherwise."""
+    from companion.studies.draws import settle
+
+    s = settle(c)
+    if s is None:
+        return ""
+    return f"; at this effect {tables.draws_count(s[1])} would {s[0]} it with 80% power"
+
+
 def draws_block(doc: dict) -> str:
     """The README's summary of the draws (``results/draws-full-<machine>.json``): the trap's count and,
-    per claim, the draws in which it holds and its verdict pooled over them."""
-    p = doc["pooled"]
+    per claim, the draws in which it holds and its verdict pooled over them (pooled anew
+    from the file's draws, :func:`companion.studies.draws.pooled`, so the block follows
+    the pooling code)."""
+    from companion.studies.draws import pooled
+
+    p = pooled(doc["draws"])
     lines = [f"Over {p['draws']} draws of the whole racing chain (pipeline seeds "
              f"{', '.join(map(str, p['seeds']))}; chapter 11), with both experts accepted in "
              f"{p['accepted']}: the paper's trap holds in {p['trap']['experts']} in the experts' reading and "
@@ -278,7 +294,7 @@ def draws_block(doc: dict) -> str:
             c = p["claims"][name]
             lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
                          f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
-                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]).")
+                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
     return "\n".join(lines)
 
 

@@ -383,10 +383,28 @@ def draws_table2_frame(pooled: dict) -> pd.DataFrame:
     return pd.DataFrame(rows).T
 
 
+MANY_DRAWS = 1000
+"""beyond this many draws a count is not worth printing: the effect is about 0"""
+
+
+def draws_count(n: float) -> str:
+    """``about 6 draws``, or ``more than 1,000 draws`` beyond :data:`MANY_DRAWS`."""
+    return f"more than {MANY_DRAWS:,} draws" if n > MANY_DRAWS else f"about {int(n):,} draws"
+
+
+def _settle_cell(c: dict) -> str:
+    from companion.studies.draws import settle
+
+    s = settle(c)
+    return "—" if s is None else f"{draws_count(s[1]).removeprefix('about ')} to {s[0]}"
+
+
 def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     """Each claim pooled over draws (the draw as the unit): the mean effect with its 95% t
     interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds on
-    its own trials, and the within-draw intervals' widths beside the between-draw spread;
+    its own trials, the within-draw intervals' widths beside the between-draw spread, and
+    for a claim not established the draws that would establish or refute it at its
+    observed effect with 80% power (:func:`companion.studies.draws.settle`);
     rows (list, claim), the paper's claims first, each list its own Holm family."""
     from companion.racing.results import FAMILIES, family
 
@@ -399,7 +417,8 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
                       "verdict over draws": c["verdict"],
                       "holds in draws": f"{c['holds_in']} of {c['draws']}",
                       "spread between draws (sd)": figures(float(np.std(c["per_draw"], ddof=1)) if c["draws"] > 1 else 0.0, 2),
-                      "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—"}
+                      "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—",
+                      "draws to settle it (80% power)": _settle_cell(c)}
     out = pd.DataFrame(rows).T
     out.index.names = ["list", "claim"]
     return out

@@ -185,12 +185,34 @@ def _over_draws(name: str, first: dict, x: np.ndarray) -> stats.Claim:
                                   unit=first.get("unit", ""))
 
 
+def _draws_needed(estimates: Sequence[float], threshold: float, alpha: float) -> float | None:
+    """Draws at which the test over draws has 80% power at the observed effect, at the level
+    ``alpha`` (the list's Bonferroni level: Holm establishes any claim whose p reaches it,
+    so this many draws suffice whatever the others show); None for one draw or no effect."""
+    x = np.asarray(estimates, float) - threshold
+    return None if len(x) < 2 else stats.trials_needed(x, alpha=alpha)
+
+
+def settle(claim: dict) -> tuple[str, float] | None:
+    """For a claim pooled over draws and not established (an entry of :func:`pooled`):
+    ``("establish", n)`` if its observed effect lies on the claim's side of the threshold,
+    ``("refute", n)`` if on the other, n the draws at which the test over draws has 80%
+    power at that effect; None if the claim is settled or has no effect to detect."""
+    n = claim.get("draws_needed")
+    if claim["verdict"] != "not established" or n is None:
+        return None
+    above = claim["estimate"] > claim.get("threshold", 0.0)
+    return ("establish" if above == (claim["side"] == ">0") else "refute"), float(n)
+
+
 def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
     """The draws side by side: Table 2 per reading (mean and spread of each value over the
     draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
     pooled with the draw as the unit (estimate, 95% t interval over draws, Holm-adjusted
     p within its list of :data:`companion.racing.results.FAMILIES`, verdict:
-    :func:`companion.stats.adjust`) with the number of draws in which it holds on its own."""
+    :func:`companion.stats.adjust`) with the number of draws in which it holds on its own
+    and ``draws_needed``, the draws at which the test over draws detects the observed
+    effect with 80% power at its list's Bonferroni level (:func:`_draws_needed`)."""
     if not summaries:
         raise ValueError("no draws to pool")
     n = len(summaries)
@@ -215,7 +237,9 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
                           "estimate": c.estimate, "lo": c.lo, "hi": c.hi, "p_value": c.p_value, "holm_p": c.holm_p,
                           "verdict": c.verdict, "draws": n, "per_draw": [x["estimate"] for x in cs],
                           "within_draw": [(x["lo"], x["hi"]) for x in cs], "verdicts": [x["verdict"] for x in cs],
-                          "holds_in": sum(x["verdict"] == "holds" for x in cs)}
+                          "holds_in": sum(x["verdict"] == "holds" for x in cs),
+                          "draws_needed": _draws_needed([x["estimate"] for x in cs], c.threshold,
+                                                        alpha / sum(family(m) == family(c.name) for m in per))}
     return {"draws": n, "seeds": [s["seed"] for s in summaries], "profile": summaries[0]["profile"],
             "table2": table, "trap": {r: sum(s["trap"][r] for s in summaries) for r in READINGS},
             "trap_with_accepted_experts": {r: sum(s["trap"][r] for s in summaries
