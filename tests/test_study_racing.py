@@ -307,5 +307,13 @@ def test_the_fastest_curve_to_halfway():
     assert readout.fastest(half) == ("fast", half["fast"]) and half["fast"]["steps"] == 50
     name, rec = readout.fastest({"never": half["never"]})
     assert name == "never" and not rec["reached"] and rec["budget"] == 400
+    # a run that continues a trained policy starts above the level: it took nothing to get
+    # there, so it is not the fastest, and the table says where it starts
+    half = readout.halfways(curves | {"continued": [(30, 0.7), (90, 0.8)]}, 0.0, 1.0, 10.0)
+    assert half["continued"]["at_start"] and not half["fast"]["at_start"]
+    assert readout.fastest(half)[0] == "fast"
+    shown = tables.halfway_frame(half)
+    assert shown.loc["continued", "PPO steps to reach it"] == "above it from its start (30)"
+    assert shown.loc["continued", "episodes to reach it"] == "-"
     m, lo, hi = readout.gap_closed(np.array([0.4, 0.5, 0.6]), 0.0, 1.0)
     assert m == pytest.approx(0.5) and lo < 0.5 < hi

@@ -89,7 +89,7 @@ PAPER_MAP: tuple[tuple[str, str, str], ...] = (
     ("Algorithm 1, lines 1-8 and eq. (2)", "03_causal_ucb", "companion.ucb"),
     ("Sec. 4 and Fig. 2a: the two tracks", "04_racing", "companion.racing.env"),
     ("Sec. 4: the experts and the dataset tau_D", "05_experts", "companion.racing.experts"),
-    ("Sec. 3.1: basis policies (PCA, K-means, cloning)", "06_basis_policies", "companion.racing.basis"),
+    ("Sec. 3.1 and 4: basis policies (PCA, K-means, cloning)", "06_basis_policies", "companion.racing.basis"),
     ("Sec. 4, Table 2", "06_basis_policies", "companion.racing.table2"),
     ("Algorithm 1 with PPO, Fig. 2b", "07_transfer", "companion.racing.transfer"),
     ("Problem 1 (pi*): the learner's ceiling", "08_when_bounds_help", "companion.racing.ceiling"),

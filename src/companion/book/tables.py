@@ -514,13 +514,16 @@ def intersected_frame(inter: pd.DataFrame) -> pd.DataFrame:
 
 def halfway_frame(half: dict[str, dict]) -> pd.DataFrame:
     """``headroom.halfway`` per learning curve: the level, the PPO steps and episodes to
-    reach it (censored where the curve never does: "not within N steps"), and the budget."""
+    reach it (censored where the curve never does: "not within N steps"; "above it from
+    its start" where the curve's first point is already there), and the budget."""
     rows = {}
     for name, h in half.items():
         censored = f"not within {h['budget']:,.0f}"
+        start = h.get("at_start")
         rows[name] = {"halfway level": figures(h["level"]),
-                      "PPO steps to reach it": f"{h['steps']:,.0f}" if h["reached"] else censored,
-                      "episodes to reach it": f"{h['episodes']:,.0f}" if h["reached"] else "-",
+                      "PPO steps to reach it": (f"above it from its start ({h['steps']:,.0f})" if start else
+                                                f"{h['steps']:,.0f}" if h["reached"] else censored),
+                      "episodes to reach it": f"{h['episodes']:,.0f}" if h["reached"] and not start else "-",
                       "PPO steps in the curve": f"{h['budget']:,.0f}"}
     return pd.DataFrame.from_dict(rows, orient="index").rename_axis("learning curve")
 
@@ -638,7 +641,7 @@ def long_sentences(long: dict, rows: dict[str, dict], horizon: int, schemes: dic
         return out
     a, b = schemes[chosen], schemes[others[0]]
     split = np.isfinite(rows[others[0]]["halfway_at"]) != np.isfinite(rows[chosen]["halfway_at"])
-    out["why"] = (f"The two runs differ in the scheme alone: {chosen} updates every {a.update_every} episodes "
+    out["why"] = (f"The two schemes' runs differ in the scheme alone: {chosen} updates every {a.update_every} episodes "
                   f"({a.epochs} epochs at step size {a.lr:g}{_pull(a)}), {others[0]} every {b.update_every} "
                   f"({b.epochs} epochs at {b.lr:g}{_pull(b)}). "
                   + ("Within this budget the scheme decides how far line 6 gets, not the network or the start: "

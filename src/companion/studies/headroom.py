@@ -40,13 +40,16 @@ def halfway(curve, best_basis: float, line: float, mean_length: float) -> dict:
     """What closing half the gap from the best basis policy to the reference line takes
     along a PPO learning curve: the ``level`` halfway, the first ``steps`` at which the
     curve reaches it (``inf`` if it never does within the curve) and the same in
-    episodes (steps / ``mean_length``, the mean episode length of the trained policy)."""
+    episodes (steps / ``mean_length``, the mean episode length of the trained policy);
+    ``at_start`` when the curve's first point is already there (a run that continues a
+    trained policy), so its steps measure where it starts, not what reaching it took."""
     if not mean_length > 0:
         raise ValueError(f"mean_length={mean_length} must be > 0")
     level = best_basis + 0.5 * (line - best_basis)
     steps = steps_to(curve, level)
     return {"level": float(level), "steps": steps, "episodes": steps / mean_length,
-            "budget": float(max(s for s, _ in curve)), "reached": math.isfinite(steps)}
+            "budget": float(max(s for s, _ in curve)), "reached": math.isfinite(steps),
+            "at_start": bool(curve[0][1] >= level)}
 
 
 def episode_length(policy, n: int = 40) -> float:

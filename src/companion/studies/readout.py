@@ -91,12 +91,13 @@ def halfways(curves: Mapping[str, list], best_basis: float, line: float, mean_le
 
 
 def fastest(half: Mapping[str, dict]) -> tuple[str, dict]:
-    """Of :func:`halfways`' records, the curve that gets there first and its record; when
-    none gets there, the record says so (``reached`` False) and its ``budget`` is the
-    longest curve's."""
+    """Of :func:`halfways`' records, the curve that gets there first from below (a curve
+    that starts there took nothing to reach it) and its record; when none gets there, the
+    record says so (``reached`` False) and its ``budget`` is the longest curve's."""
     if not half:
         raise ValueError("no learning curve to read")
-    name = min(half, key=lambda n: half[n]["steps"])
+    climbs = [n for n in half if not half[n].get("at_start")] or list(half)
+    name = min(climbs, key=lambda n: half[n]["steps"])
     best = dict(half[name])
     if not best["reached"]:
         best["budget"] = max(h["budget"] for h in half.values())

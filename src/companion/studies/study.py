@@ -30,6 +30,7 @@ from companion.bandit.model import BanditModel, example1
 from companion.bounds import causal_bounds
 from companion.bandit.batch import simulate
 from companion.pipeline import profiles
+from companion.racing import env as racing
 from companion.ucb import TIE_RULES, cap_binds_until
 
 BOUNDS = ("eq3", "eq4")
@@ -317,9 +318,11 @@ def cap_matters(row: dict) -> bool:
 P_CONTEXT = (0.1, 0.2, 0.5, 0.7, 0.9)
 ACCURACY = (0.6, 0.75, 0.9, 0.99)
 SCALES = (1.0, 9.0, 36.0, 144.0)
-RACING_SCALE = 144.0 / 79
-"""the racing chapters' scale 1 in Example 1's units: (V_u - V_l)^2 = 144 over the racing
-return range's (1 - (-7.9))^2 = 79.21, rounded as chapter 03 rounds it"""
+RACING_RANGE = tuple(racing.make().unwrapped.return_range())
+"""(V_l, V_u) of the racing task, from its reward rules (``ContextRacingEnv.return_range``)"""
+RACING_SCALE = 144.0 / (RACING_RANGE[1] - RACING_RANGE[0]) ** 2
+"""the racing chapters' scale 1 in Example 1's units: Example 1's (V_u - V_l)^2 = 144 over
+the racing return range's width squared"""
 TIE_SCALES = (1.0, RACING_SCALE, 9.0, 36.0, 144.0)
 """the scales of the tie x scale panels (chapter 03's table reads its rows from them)"""
 GAPS = (0.1, 0.25, 0.5, 1.0)

@@ -31,7 +31,7 @@ VALUES = {"eq3": "eq. (3)", "eq4": "eq. (4)", "mean": "higher mean", "random": "
 
 
 def _label(value) -> str:
-    if isinstance(value, float):   # three significant figures: 144/79 reads 1.82
+    if isinstance(value, float):   # three significant figures: the racing scale reads 1.8
         return f"{value:.3g}" if value < 1000 else f"{value:g}"
     return VALUES.get(str(value), str(value))
 
