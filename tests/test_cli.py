@@ -8,6 +8,7 @@ import json
 import pytest
 
 from companion.book import cli, reference
+from companion.pipeline import profiles
 
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
@@ -63,3 +64,14 @@ def test_a_real_failure_exits_non_zero_with_its_message(monkeypatch, capsys):
     assert cli.main(["table2", "--profile", "ci"]) == 1
     err = capsys.readouterr().err
     assert "the_real_cause" in err and "Traceback" in err
+
+
+def test_background_stages_run_in_a_child_and_a_failure_is_seen(monkeypatch):
+    config = profiles.resolve("ci")
+    assert cli._start_background(config, jobs=1) == []        # one job: nothing beside
+    monkeypatch.setattr(cli, "BACKGROUND", (profiles.resolve, profiles.check_profile))
+    done = cli._start_background(config, jobs=2)
+    for proc in done:
+        proc.join()
+    # resolve(config) returns it; check_profile(config) raises: a Config is not a name
+    assert [p.exitcode for p in done] == [0, 1]

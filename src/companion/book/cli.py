@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import socket
 import sys
@@ -132,10 +133,38 @@ def cmd_draws(args) -> int:
     return 0
 
 
+BACKGROUND_NICE = 10
+"""how much lower than ``all`` itself a stage started in the background runs"""
+BACKGROUND: tuple[Callable, ...] = (ceiling.tuned_drivers,)
+"""Cached stages that need nothing the first steps build (the tuned drivers need only the
+environment): ``all`` starts them at once in a child process at a lower priority, where they
+fill the core that the experts' longer run leaves idle instead of standing on the critical
+path later; the step that needs one waits for it on its build lock."""
+
+
+def _lowered(fn: Callable, config: profiles.Config) -> None:
+    os.nice(BACKGROUND_NICE)
+    fn(config)
+
+
+def _start_background(config: profiles.Config, jobs: int | None) -> list:
+    """:data:`BACKGROUND`'s stages, each in a child process (none with one job)."""
+    if profiles.jobs(jobs) < 2:
+        return []
+    ctx = multiprocessing.get_context("spawn")   # a fresh interpreter: no forked torch state
+    procs = [ctx.Process(target=_lowered, args=(fn, config), name=fn.__qualname__, daemon=True)
+             for fn in BACKGROUND]
+    for proc in procs:
+        proc.start()
+    return procs
+
+
 def cmd_all(args) -> int:
     """Every cached stage the chapters load, in the order they need them, with the seconds
-    each took (0 when it was cached): what ``make book`` builds before the chapters run."""
+    each took (0 when it was cached): what ``make book`` builds before the chapters run.
+    The stages of :data:`BACKGROUND` start at once beside the others."""
     p, progress = args.config, show_progress()
+    background = _start_background(p, args.jobs)
     steps = [("experts", lambda: experts.expert_bundle(p, jobs=args.jobs, progress=progress)),
              ("dataset", lambda: experts.load_dataset(p)),
              ("basis", lambda: basis.load_basis(p, progress=progress)),
@@ -144,7 +173,10 @@ def cmd_all(args) -> int:
              ("headroom", lambda: ceiling.references(p, progress=progress)),
              ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
              ("line 6, long curves", lambda: search.long_curves(p, jobs=args.jobs, progress=progress)),
-             ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress)),
+             # the trials are the stage; the sensitivity replay (about 13 s at full) is cached
+             # nowhere and computed by the chapter that shows it (chapter 07): not here too
+             ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress,
+                                                         sensitivity_study=False)),
              ("bandit map", lambda: studymap.bandit_map(p)),
              ("racing map", lambda: racemap.racing_map(p)),
              *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
@@ -157,6 +189,10 @@ def cmd_all(args) -> int:
         run()
         seconds[name] = round(time.perf_counter() - start, 1)
         print(f"all: {name:28s} {seconds[name]:7.1f} s", flush=True)
+    for proc in background:
+        proc.join()
+        if proc.exitcode != 0:
+            raise RuntimeError(f"the background build of {proc.name} failed (exit code {proc.exitcode})")
     print(f"all: every stage of profile {p.profile} (pipeline seed {p.seed}) is in the cache "
           f"({time.perf_counter() - total:.0f} s)")
     _write_json(args, {"profile": p.profile, "seed": p.seed, "stages": seconds})
