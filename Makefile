@@ -73,8 +73,8 @@ book: $(STAMP)
 
 # Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its
 # seed), pooled, into results/draws-full-<machine>.json (one file per kind of CPU: other kernels
-# train other experts): commit the file. About half an hour on this 2-core machine (measured:
-# 28 minutes, the draw of seed 0 already cached). make book shows this machine's file only
+# train other experts): commit the file. About eight minutes a draw on a 2-core machine
+# (measured on the AMD EPYC: 1,951 s for four draws, the draw of seed 0 already cached). make book shows this machine's file only
 # while its draw 0 is the build's own, and another machine's only if made by the same code
 # (companion.studies.draws.for_book).
 draws: $(STAMP)
