@@ -38,7 +38,8 @@ $(STAMP): environment.lock pyproject.toml
 # also depends on the package and on the committed results it reads (the reference file,
 # the draws files), so a changed src/companion, results/ or lock re-executes every chapter
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
-# is built (python -m companion all, two processes where the work splits) while the chapters
+# is built (python -m companion all, two processes where the work splits, the tuned drivers
+# in a lower-priority child beside the experts: companion.book.cli.BACKGROUND) while the chapters
 # run, up to four at a time, into the build's jupyter-cache (companion.book.chapters):
 # a chapter that needs a stage not yet built waits for it (artifacts' build lock), and the
 # chapters run at the lowest priority (nice), so they fill the cores the stages leave idle
