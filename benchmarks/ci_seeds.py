@@ -21,10 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "book" / "_ext"))
-
-from execute_chapters import _read, is_notebook, toc_order  # noqa: E402
+from companion.book.chapters import is_notebook, read_chapter, toc_order
 
 SKIP = ("01_bandit_example", "02_causal_bounds", "03_causal_ucb")
 
@@ -32,7 +29,7 @@ SKIP = ("01_bandit_example", "02_causal_bounds", "03_causal_ucb")
 def run_chapter(path: Path, timeout: int) -> tuple[bool, float, str]:
     from jupyter_cache.executors.utils import single_nb_execution
 
-    result = single_nb_execution(_read(path), cwd=str(path.parent), allow_errors=False, timeout=timeout,
+    result = single_nb_execution(read_chapter(path), cwd=str(path.parent), allow_errors=False, timeout=timeout,
                                  meta_override=True)
     if result.err is None:
         return True, result.time, ""

@@ -18,7 +18,7 @@ HIDDEN = {"remove-input", "remove-cell"}
 def test_no_shown_code_line_wraps():
     long = []
     for path in (p for p in ex.toc_order() if ex.is_notebook(p)):
-        for cell in ex._read(path).cells:
+        for cell in ex.read_chapter(path).cells:
             if cell.cell_type != "code" or HIDDEN & set(cell.metadata.get("tags", [])):
                 continue
             long += [f"{path.name}: {len(line)} chars: {line[:50]}..."

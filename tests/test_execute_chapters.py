@@ -28,7 +28,7 @@ def test_a_stored_chapter_is_found_by_the_book_build(tmp_path):
     from myst_nb.core.read import read_myst_markdown_notebook
 
     path = ROOT / "notebooks" / "01_bandit_example.md"
-    nb = ex._read(path)
+    nb = ex.read_chapter(path)
     cache = get_cache(str(tmp_path / "cache"))
     cache.cache_notebook_bundle(CacheBundleIn(nb, str(path)), check_validity=False, overwrite=True)
     # the book reads the chapter with myst-nb's reader: it must hash to the stored record

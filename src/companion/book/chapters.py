@@ -48,7 +48,7 @@ def is_notebook(path: Path) -> bool:
     return head.startswith("---") and "jupytext:" in head and "kernelspec:" in head
 
 
-def _read(path: Path):
+def read_chapter(path: Path):
     from myst_nb.core.read import read_myst_markdown_notebook
 
     return read_myst_markdown_notebook(path.read_text(encoding="utf-8"), add_source_map=True, path=path)
@@ -61,7 +61,7 @@ def run_one(path: str, cache_path: str, timeout: int) -> tuple[str, float, str |
     from jupyter_cache.executors.utils import single_nb_execution
 
     p = Path(path)
-    nb = _read(p)
+    nb = read_chapter(p)
     result = single_nb_execution(nb, cwd=str(p.parent), allow_errors=False, timeout=timeout, meta_override=True)
     if result.err is not None:
         return p.name, result.time, result.exc_string
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     todo = []
     for path in notebooks:
         try:
-            cache.match_cache_notebook(_read(path))
+            cache.match_cache_notebook(read_chapter(path))
         except KeyError:
             todo.append(path)
     if not todo:
