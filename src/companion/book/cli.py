@@ -135,15 +135,19 @@ def cmd_draws(args) -> int:
 
 BACKGROUND_NICE = 10
 """how much lower than ``all`` itself a stage started in the background runs"""
-BACKGROUND: tuple[Callable, ...] = (ceiling.tuned_drivers,)
+BACKGROUND: tuple[Callable, ...] = (ceiling.tuned_drivers, studymap.bandit_map)
 """Cached stages that need nothing the first steps build (the tuned drivers need only the
-environment): ``all`` starts them at once in a child process at a lower priority, where they
+environment, the bandit map only Example 1): ``all`` starts each at once in a child process
+at a lower priority, where they
 fill the core that the experts' longer run leaves idle instead of standing on the critical
 path later; the step that needs one waits for it on its build lock."""
 
 
 def _lowered(fn: Callable, config: profiles.Config) -> None:
     os.nice(BACKGROUND_NICE)
+    # one process: a background stage fills one idle core (its results do not depend on
+    # the number of processes), and starts no worker pool from inside a child process
+    os.environ[profiles.JOBS_VAR] = "1"
     fn(config)
 
 
