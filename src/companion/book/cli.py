@@ -135,12 +135,14 @@ def cmd_draws(args) -> int:
 
 BACKGROUND_NICE = 10
 """how much lower than ``all`` itself a stage started in the background runs"""
-BACKGROUND: tuple[Callable, ...] = (ceiling.tuned_drivers, studymap.bandit_map)
+BACKGROUND: tuple[Callable, ...] = (ceiling.tuned_drivers,)
 """Cached stages that need nothing the first steps build (the tuned drivers need only the
-environment, the bandit map only Example 1): ``all`` starts each at once in a child process
-at a lower priority, where they
-fill the core that the experts' longer run leaves idle instead of standing on the critical
-path later; the step that needs one waits for it on its build lock."""
+environment): ``all`` starts each at once in a child process at a lower priority, where it
+fills the core that the experts' longer run leaves idle instead of standing on the critical
+path later; the step that needs one waits for it on its build lock. The bandit map (Example 1
+alone) is not one of them: at full it is built by chapter 03 at the lowest priority, and in
+the background it outlasted the experts' idle core and slowed the dataset and basis steps
+that followed (measured: dataset 18 s against 5, basis 58 s against 33)."""
 
 
 def _lowered(fn: Callable, config: profiles.Config) -> None:
