@@ -387,16 +387,19 @@ MANY_DRAWS = 1000
 """beyond this many draws a count is not worth printing: the effect is about 0"""
 
 
-def draws_count(n: float) -> str:
-    """``about 6 draws``, or ``more than 1,000 draws`` beyond :data:`MANY_DRAWS`."""
-    return f"more than {MANY_DRAWS:,} draws" if n > MANY_DRAWS else f"about {int(n):,} draws"
+def draws_count(n: float, about: bool = True) -> str:
+    """``about 6 draws`` (``6 draws`` without ``about``), or ``more than 1,000 draws``
+    beyond :data:`MANY_DRAWS`."""
+    if n > MANY_DRAWS:
+        return f"more than {MANY_DRAWS:,} draws"
+    return f"{'about ' if about else ''}{int(n):,} draws"
 
 
 def _settle_cell(c: dict) -> str:
     from companion.studies.draws import settle
 
     s = settle(c)
-    return "—" if s is None else f"{draws_count(s[1]).removeprefix('about ')} to {s[0]}"
+    return "—" if s is None else f"{draws_count(s[1], about=False)} to {s[0]}"
 
 
 def draws_claims_frame(pooled: dict) -> pd.DataFrame:
