@@ -69,8 +69,8 @@ book: $(STAMP)
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
 	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full || { \
-	  echo "make book: results moved beyond tolerance of the reference file named above;"; \
-	  echo "  if the change is deliberate: $(PY) -m companion check --profile full --update, and commit the file"; exit 1; }
+	  echo "make book: results moved beyond tolerance of the file named above (what to do if"; \
+	  echo "  the change is deliberate is printed above it)"; exit 1; }
 
 # Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its
 # seed), pooled, into results/draws-full-<machine>.json (one file per kind of CPU: other kernels

@@ -10,6 +10,7 @@ import pytest
 
 from companion.studies import errata
 from companion.book import reference, tables
+from companion.pipeline import profiles
 from companion.racing import replay
 from companion.bandit.model import example1
 from standins import stand_in_setup, synthetic_result
@@ -193,3 +194,49 @@ def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
     readme.write_text("no block here\n")
     with pytest.raises(ValueError, match="must hold the claims block once"):
         reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+
+
+def _failed(diff) -> list[str]:
+    return list(diff.index[~diff["ok"]])
+
+
+def test_another_pipeline_seed_is_exact_against_its_draw_else_one_more_draw(tmp_path):
+    """COMPANION_SEED=s make book: the reference holds seed 0, so a build at seed s is
+    compared exactly with the draws file's draw of seed s made by this kind of CPU, and
+    judged against the draws' spread when there is no such draw."""
+    fp = {"cpu_isa": "avx2"}
+    ref = {**_doc(), "numerics": fp}
+    draws = tmp_path / "draws.json"
+    shifts = (-0.1, -0.05, 0.0, 0.05, 0.1)
+    draws.write_text(json.dumps({"draws": [{"seed": i, "headline": {**_draw(s), "numerics": fp}}
+                                           for i, s in enumerate(shifts)]}))
+    seed1 = {**_draw(-0.05), "numerics": fp}
+    diff = reference.judge_seed(seed1, 1, ref, draws)
+    assert diff["ok"].all() and diff.attrs["mode"].startswith("exact: this kind of CPU's draw at pipeline seed 1")
+    assert diff.attrs["reference"] == str(draws)
+    # the same numbers held to the book's seed-0 reference would fail: this is what the seed changes
+    assert not reference.judge(seed1, ref, draws)["ok"].all()
+    # exact means exact: a number moved within the draws' spread fails against the draw of its seed
+    moved = copy.deepcopy(seed1)
+    moved["oracle_value"] += 0.01
+    assert _failed(reference.judge_seed(moved, 1, ref, draws)) == ["oracle value"]
+    # a seed the file has no draw of is one more draw, against the spread
+    seed7 = {**_draw(0.07), "numerics": fp}
+    other = reference.judge_seed(seed7, 7, ref, draws)
+    assert other["ok"].all() and other.attrs["mode"].startswith("another pipeline seed (7): one more draw")
+    broken = copy.deepcopy(seed7)
+    broken["table2"]["mu_0"]["l_k"] -= 1.0   # a change to the bounds fails here too
+    assert _failed(reference.judge_seed(broken, 7, ref, draws)) == ["Table 2 mu_0 l_k"]
+    # a draw of seed 1 made on another kind of CPU is not exact for this one
+    other_cpu = {**seed1, "numerics": {"cpu_isa": "avx512"}}
+    assert reference.judge_seed(other_cpu, 1, ref, draws).attrs["mode"].startswith("another pipeline seed (1)")
+
+
+def test_update_at_another_pipeline_seed_is_refused_before_any_work(capsys):
+    from companion.book import cli
+
+    assert cli.main(["check", "--profile", "ci", "--seed", "1", "--update"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pipeline seed 1" in err
+    with pytest.raises(ValueError, match="pipeline seed 1"):
+        reference.check(profiles.Config("ci", 1), update=True)

@@ -217,6 +217,12 @@ def cmd_check(args) -> int:
         print(diff if args.verbose or not ok else f"{len(diff)} results within tolerance of {target}")
         if not ok:
             print(f"\n{len(bad)} result(s) moved beyond tolerance of {target}:\n{bad}")
+            if args.config.seed == reference.BOOK_SEED:
+                print(f"if the change is deliberate: python -m companion check --profile "
+                      f"{args.config.profile} --update, and commit the file")
+            else:
+                print("if the change is deliberate: make draws (it writes the draws file), "
+                      "and commit the file")
     _write_json(args, {"ok": ok, "mode": diff.attrs.get("mode", "exact"),
                        "moved": bad.reset_index().to_dict(orient="records")})
     return 0 if ok else 1
@@ -288,6 +294,9 @@ def _check(args) -> None:
             os.environ[profiles.SEED_VAR] = str(args.seed)
     except ValueError as err:
         raise UserError(str(err)) from None
+    if args.stage == "check" and args.update and args.config.seed != reference.BOOK_SEED:
+        raise UserError(f"--update at pipeline seed {args.config.seed}: the reference files hold the book's "
+                        f"own draw (seed {reference.BOOK_SEED}); make draws writes the other seeds' draws")
     if args.scheduler:
         _check_scheduler(args.scheduler)
     if args.json and not Path(args.json).resolve().parent.is_dir():

@@ -27,6 +27,12 @@ the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
   mean, widened by the number's own statistical noise (:data:`TOLERANCES`); a verdict
   must be one the draws gave, or *not established*. Without a draws file the noise
   alone is the tolerance, and the table says so.
+
+A build at another pipeline seed (``COMPANION_SEED=s``) is another draw too, whatever the
+machine. It is checked exactly against the draw of seed s in this kind of CPU's draws
+file when ``make draws`` made one (the same fingerprint, so the same numbers), else
+against the spread of the draws (:func:`judge_seed`). The reference files hold the book's
+draw, :data:`BOOK_SEED`, and ``--update`` at another seed is refused.
 """
 
 from __future__ import annotations
@@ -53,6 +59,9 @@ TOLERANCES = {"table2": 0.03, "bounds": 0.05, "oracle": 0.03, "start": 0.03}
 """absolute tolerances: Table 2's simulated and observed means, its bounds, the oracle's
 value and the start values; transfer statistics and claims use their own intervals"""
 
+
+BOOK_SEED = 0
+"""the pipeline seed whose draw the reference files hold: the book's own"""
 
 SPREAD = 3.0
 """how many standard deviations of the draws a fresh number from another machine may lie
@@ -205,8 +214,16 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     :returns: (all within tolerance, the difference table)."""
     config = profiles.resolve(config)
     profile = config.profile
+    if update and config.seed != BOOK_SEED and reference is None:
+        raise ValueError(f"check --update at pipeline seed {config.seed}: the reference files hold the "
+                         f"book's own draw (pipeline seed {BOOK_SEED}); another seed's draw is written "
+                         f"by make draws")
     fresh = collect(table2(config), run_experiment(config, sensitivity_study=False, progress=False))
     target = Path(reference) if reference else current(config)
+    if config.seed != BOOK_SEED and reference is None and target is not None and target.exists():
+        diff = judge_seed(fresh, config.seed, json.loads(target.read_text()), draws_path(config))
+        diff.attrs["reference"] = diff.attrs.get("reference", str(target))
+        return bool(diff["ok"].all()), diff
     if update or target is None or not target.exists():
         target = Path(reference) if reference else path(config)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -221,16 +238,37 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     return bool(diff["ok"].all()), diff
 
 
-def judge(fresh: dict, ref: dict, draws_file: Path | None = None) -> pd.DataFrame:
+def judge_seed(fresh: dict, seed: int, ref: dict, draws_file: Path | None = None) -> pd.DataFrame:
+    """A build at pipeline seed ``seed`` (not the book's): :func:`compare` exactly with the
+    draws file's draw at that seed when that draw has the build's numerics fingerprint,
+    else :func:`judge` as one more draw against the spread of the draws (``ref``, the
+    book's reference, gives the statistical noise). ``attrs["reference"]`` names the file
+    compared with when it is the draws file."""
+    doc = json.loads(Path(draws_file).read_text()) if draws_file and Path(draws_file).exists() else {}
+    mine = [d["headline"] for d in doc.get("draws", []) if d.get("seed") == seed]
+    if mine and mine[0].get("numerics") == fresh.get("numerics"):
+        diff = compare(fresh, mine[0], exact=True)
+        diff.attrs["mode"] = (f"exact: this kind of CPU's draw at pipeline seed {seed} in the draws "
+                              f"file (the reference files hold seed {BOOK_SEED})")
+        diff.attrs["reference"] = str(draws_file)
+        return diff
+    diff = judge(fresh, ref, draws_file, why=f"another pipeline seed ({seed})")
+    return diff
+
+
+def judge(fresh: dict, ref: dict, draws_file: Path | None = None, why: str | None = None) -> pd.DataFrame:
     """:func:`compare` in the mode the fingerprints call for (see the module's docstring);
-    the table's ``attrs["mode"]`` names it."""
-    if fresh.get("numerics") == ref.get("numerics"):
+    the table's ``attrs["mode"]`` names it. ``why``, when given, says why the build is one
+    more draw whatever the fingerprints (another pipeline seed); by default it is one
+    when the fingerprints differ (another machine)."""
+    if why is None and fresh.get("numerics") == ref.get("numerics"):
         diff = compare(fresh, ref, exact=True)
         diff.attrs["mode"] = "exact: the same numerics fingerprint as the reference"
         return diff
+    why = why or "another machine"
     if draws_file is None or not Path(draws_file).exists():
         diff = compare(fresh, ref, exact=False)
-        diff.attrs["mode"] = ("another machine, and no draws file: each number within its own "
+        diff.attrs["mode"] = (f"{why}, and no draws file: each number within its own "
                               "statistical noise of the reference")
         return diff
     draws = [d["headline"] for d in json.loads(Path(draws_file).read_text())["draws"]]
@@ -244,7 +282,7 @@ def judge(fresh: dict, ref: dict, draws_file: Path | None = None) -> pd.DataFram
             rows.append({"quantity": q, "draws": a[0], "fresh": f, "tolerance": a[1],
                          "ok": bool(f is not None and abs(f - a[0]) <= a[1] + 1e-12)})
     diff = pd.DataFrame(rows).set_index("quantity")
-    diff.attrs["mode"] = f"another machine: one more draw, judged against the spread of {len(draws)} draws"
+    diff.attrs["mode"] = f"{why}: one more draw, judged against the spread of {len(draws)} draws"
     return diff
 
 
