@@ -411,10 +411,14 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     rows (list, claim), the paper's claims first, each list its own Holm family."""
     from companion.racing.results import FAMILIES, family
 
+    def order(kv):   # the paper's list first, then the book's, then any other list
+        listed = kv[1].get("list", family(kv[0]))
+        return FAMILIES.index(listed) if listed in FAMILIES else len(FAMILIES)
+
     rows = {}
-    for name, c in sorted(pooled["claims"].items(), key=lambda kv: FAMILIES.index(family(kv[0]))):
+    for name, c in sorted(pooled["claims"].items(), key=order):
         widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
-        rows[(family(name), name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
+        rows[(c.get("list", family(name)), name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
                       "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
                       ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
                       "verdict over draws": c["verdict"],
@@ -425,6 +429,44 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     out = pd.DataFrame(rows).T
     out.index.names = ["list", "claim"]
     return out
+
+
+def readings_frame(other, first, trials: int) -> pd.DataFrame:
+    """:mod:`companion.studies.readings`' claims in one draw (``other``), each beside the
+    paper's words it reads and the verdict of chapter 07's claim on the same words
+    (found in ``first``, chapter 07's claims)."""
+    from companion.book.claims import p_text
+    from companion.studies import readings
+
+    firsts = {c.name: c for c in first}
+    rows = {}
+    for c in other:
+        f = firsts[readings.FIRST_READING[c.name]]
+        words, where = readings.QUOTES[c.name]
+        rows[c.name] = {"the paper's words": f"“{words}” ({where})",
+                        "chapter 07's reading": f"{f.name}: {f.verdict}",
+                        "this reading: effect [95%]": f"{interval(c.estimate, c.lo, c.hi)} {c.unit}".strip(),
+                        "Holm p": p_text(c.holm_p), "verdict": c.verdict}
+    return pd.DataFrame(rows).T.rename_axis(f"this draw ({trials} trials)")
+
+
+def readings_over_draws(over: dict | None) -> str:
+    """One sentence (no final stop) on :func:`companion.studies.draws.pooled_readings`:
+    each claim's draws that hold and refute it and its pooled verdict, then what the gain
+    from each method's own start says about direct imitation."""
+    from companion.studies import readings
+
+    if over is None:
+        return "not computed, since the draws file predates this reading (make draws adds it)"
+    parts = [f"“{name}” holds in {c['holds_in']} of {c['draws']} draws and is refuted in "
+             f"{c['verdicts'].count('refuted')}, pooled {c['verdict']}" for name, c in over.items()]
+    g = over[readings.GAIN]
+    lost = g["verdicts"].count("refuted")
+    tail = (f". In {lost} of {g['draws']} draws direct imitation gains more from its own start "
+            "than Algorithm 1 does: there, what Algorithm 1 gains over direct imitation is its "
+            "better starting policy (the basis policy the bandit picks), not a faster line 6"
+            if lost else ". In no draw does direct imitation gain more from its own start")
+    return "; ".join(parts) + tail
 
 
 def costs_frame(inventory: list[dict]) -> pd.DataFrame:

@@ -33,8 +33,9 @@ from companion.pipeline import artifacts, numerics, profiles
 from companion.pipeline.artifacts import REPO
 from companion.pipeline.display import show_progress
 from companion.racing import experts
-from companion.racing.results import FAMILIES, family, headline, run_experiment
+from companion.racing.results import family, headline, run_experiment
 from companion.racing.table2 import table2
+from companion.studies import readings
 
 @dataclass(frozen=True)
 class DrawsBudget:
@@ -97,7 +98,9 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
                                  "finish_rate": bundle.report[u]["finish_rate"]} for u in (0, 1)},
             "trap": {r: trap(t, r) for r in READINGS},
             "reference_line": {"name": result.line_name, "value": result.line},
-            "headline": headline(t, result)}
+            "headline": headline(t, result),
+            "readings": {c["name"]: {k: v for k, v in c.items() if k != "name"}
+                         for c in stats.to_json(readings.claims(result))}}
 
 
 def draws(config: profiles.Config | str | None = None, seeds: Sequence[int] = (0, 1, 2, 3, 4),
@@ -205,6 +208,37 @@ def settle(claim: dict) -> tuple[str, float] | None:
     return ("establish" if above == (claim["side"] == ">0") else "refute"), float(n)
 
 
+def pool_claims(per: dict[str, list[dict]], list_of, alpha: float = stats.ALPHA) -> dict[str, dict]:
+    """Each claim of ``per`` (name -> its JSON form in every draw) pooled with the draw as
+    the unit, Holm within the lists that ``list_of(name)`` names: estimate, 95% t interval
+    over draws, p, Holm p, verdict, the per-draw estimates, intervals and verdicts, the
+    draws in which it holds, and ``draws_needed`` (:func:`_draws_needed`)."""
+    over = [_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float)) for name, cs in per.items()]
+    lists = list(dict.fromkeys(list_of(name) for name in per))
+    tested = [c for f in lists for c in stats.adjust([c for c in over if list_of(c.name) == f], alpha)]
+    claims = {}
+    for c in tested:
+        cs = per[c.name]
+        claims[c.name] = {"list": list_of(c.name), "statistic": c.statistic, "unit": c.unit, "side": c.side,
+                          "threshold": c.threshold, "estimate": c.estimate, "lo": c.lo, "hi": c.hi,
+                          "p_value": c.p_value, "holm_p": c.holm_p, "verdict": c.verdict, "draws": len(cs),
+                          "per_draw": [x["estimate"] for x in cs], "within_draw": [(x["lo"], x["hi"]) for x in cs],
+                          "verdicts": [x["verdict"] for x in cs], "holds_in": sum(x["verdict"] == "holds" for x in cs),
+                          "draws_needed": _draws_needed([x["estimate"] for x in cs], c.threshold,
+                                                        alpha / sum(list_of(m) == list_of(c.name) for m in per))}
+    return claims
+
+
+def pooled_readings(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict[str, dict] | None:
+    """:mod:`companion.studies.readings`' claims pooled over the draws as :func:`pooled`
+    pools chapter 07's (one Holm list); None if a summary predates them (a draws file
+    written before they existed: ``make draws`` adds them)."""
+    if not summaries or any("readings" not in s for s in summaries):
+        return None
+    per = {name: [s["readings"][name] for s in summaries] for name in summaries[0]["readings"]}
+    return pool_claims(per, lambda name: readings.LIST, alpha)
+
+
 def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
     """The draws side by side: Table 2 per reading (mean and spread of each value over the
     draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
@@ -228,18 +262,7 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
             table[f"{arm} {key}"] = {"per_draw": v.tolist(), "mean": float(v.mean()), "median": float(np.median(v)),
                                      "sd": float(v.std(ddof=1)) if n > 1 else 0.0, "paper": float(paper)}
     per = {name: [s["headline"]["claims"][name] for s in summaries] for name in summaries[0]["headline"]["claims"]}
-    over = [_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float)) for name, cs in per.items()]
-    tested = [c for f in FAMILIES for c in stats.adjust([c for c in over if family(c.name) == f], alpha)]
-    claims = {}
-    for c in tested:
-        cs = per[c.name]
-        claims[c.name] = {"list": family(c.name), "statistic": c.statistic, "unit": c.unit, "side": c.side, "threshold": c.threshold,
-                          "estimate": c.estimate, "lo": c.lo, "hi": c.hi, "p_value": c.p_value, "holm_p": c.holm_p,
-                          "verdict": c.verdict, "draws": n, "per_draw": [x["estimate"] for x in cs],
-                          "within_draw": [(x["lo"], x["hi"]) for x in cs], "verdicts": [x["verdict"] for x in cs],
-                          "holds_in": sum(x["verdict"] == "holds" for x in cs),
-                          "draws_needed": _draws_needed([x["estimate"] for x in cs], c.threshold,
-                                                        alpha / sum(family(m) == family(c.name) for m in per))}
+    claims = pool_claims(per, family, alpha)
     return {"draws": n, "seeds": [s["seed"] for s in summaries], "profile": summaries[0]["profile"],
             "table2": table, "trap": {r: sum(s["trap"][r] for s in summaries) for r in READINGS},
             "trap_with_accepted_experts": {r: sum(s["trap"][r] for s in summaries
