@@ -115,3 +115,19 @@ def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it(
     settled = {"draws": [_summary(s, e, AMD) for s, e in enumerate((0.10, 0.12, 0.11))]}
     assert draws.settle(draws.pooled(settled["draws"])["claims"]["less regret than direct imitation"]) is None
     assert "would establish" not in reference.draws_block(settled)
+
+
+def test_a_committed_draws_file_of_this_code_has_the_pooled_block_this_code_computes():
+    """The file's pooled block is derived from its draws: where the draws were made by
+    the code a build runs (the same digest), the block must be what pooled() gives now,
+    so a changed pooling cannot leave a stale block behind (make draws rewrites it)."""
+    checked = 0
+    for path in draws.files("full") + draws.files("ci"):
+        doc = json.loads(path.read_text())
+        if not all(d.get("code") == draws.code() for d in doc["draws"]):
+            continue
+        assert json.loads(json.dumps(draws.pooled(doc["draws"]))) == doc["pooled"], path.name
+        assert all("readings" in d for d in doc["draws"]), path.name   # the other reading too
+        checked += 1
+    if not checked:   # the stages' code changed since make draws last ran: chapter 11 says so
+        pytest.skip("no committed draws file was made by this code")
