@@ -431,6 +431,20 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     return out
 
 
+def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
+    """Per draw: the oracle's value (PPO without U, from scratch), the best basis
+    policy's start value, and the reference line (chapter 08's strongest context-unaware
+    policy) with its name."""
+    rows = {}
+    for s in summaries:
+        h, line = s["headline"], s["reference_line"]
+        rows[s["seed"]] = {"oracle π* (PPO from scratch)": figures(h["oracle_value"]),
+                           "best basis policy at the start": figures(max(h["basis_values"])),
+                           "oracle above it": "yes" if h["oracle_value"] > max(h["basis_values"]) else "no",
+                           "reference line": f"{figures(line['value'])} ({line['name']})"}
+    return pd.DataFrame(rows).T.rename_axis("pipeline seed")
+
+
 def readings_frame(other, first, trials: int) -> pd.DataFrame:
     """:mod:`companion.studies.readings`' claims in one draw (``other``), each beside the
     paper's words it reads and the verdict of chapter 07's claim on the same words
