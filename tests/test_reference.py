@@ -232,9 +232,10 @@ def test_another_pipeline_seed_is_exact_against_its_draw_else_one_more_draw(tmp_
     assert reference.judge_seed(other_cpu, 1, ref, draws).attrs["mode"].startswith("another pipeline seed (1)")
 
 
-def test_update_at_another_pipeline_seed_is_refused_before_any_work(capsys):
+def test_update_at_another_pipeline_seed_is_refused_before_any_work(capsys, monkeypatch):
     from companion.book import cli
 
+    monkeypatch.setenv(profiles.SEED_VAR, "0")   # the cli writes --seed here; restored after
     assert cli.main(["check", "--profile", "ci", "--seed", "1", "--update"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "pipeline seed 1" in err

@@ -317,7 +317,8 @@ def draws_block(doc: dict) -> str:
     per claim, the draws in which it holds and its verdict pooled over them (pooled anew
     from the file's draws, :func:`companion.studies.draws.pooled`, so the block follows
     the pooling code)."""
-    from companion.studies.draws import pooled
+    from companion.studies import readings
+    from companion.studies.draws import pooled, pooled_readings
 
     p = pooled(doc["draws"])
     lines = [f"Over {p['draws']} draws of the whole racing chain (pipeline seeds "
@@ -331,6 +332,15 @@ def draws_block(doc: dict) -> str:
         for name in names:
             c = p["claims"][name]
             lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
+                         f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
+                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
+    other = pooled_readings(doc["draws"])
+    if other:
+        lines += ["", f"{readings.LIST[:1].upper() + readings.LIST[1:]}, a secondary analysis added "
+                  f"after an audit (chapter 09, section 8; Holm over these {len(other)}):", ""]
+        for name, c in other.items():
+            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws and is refuted in "
+                         f"{c['verdicts'].count('refuted')}; pooled **{c['verdict']}** "
                          f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
                          f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
     return "\n".join(lines)
