@@ -432,13 +432,14 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
 
 
 def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
-    """Per draw: the oracle's value (PPO without U, from scratch), the best basis
-    policy's start value, and the reference line (chapter 08's strongest context-unaware
-    policy) with its name."""
+    """Per draw: the oracle's value (the better of two PPO runs without U, one from
+    random weights, one from the best basis policy), the best basis policy's start
+    value, and the reference line (chapter 08's strongest context-unaware policy) with
+    its name."""
     rows = {}
     for s in summaries:
         h, line = s["headline"], s["reference_line"]
-        rows[s["seed"]] = {"oracle π* (PPO from scratch)": figures(h["oracle_value"]),
+        rows[s["seed"]] = {"oracle π*": figures(h["oracle_value"]),
                            "best basis policy at the start": figures(max(h["basis_values"])),
                            "oracle above it": "yes" if h["oracle_value"] > max(h["basis_values"]) else "no",
                            "reference line": f"{figures(line['value'])} ({line['name']})"}
