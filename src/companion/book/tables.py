@@ -465,25 +465,6 @@ def readings_frame(other, first, trials: int) -> pd.DataFrame:
     return pd.DataFrame(rows).T.rename_axis(f"this draw ({trials} trials)")
 
 
-def readings_over_draws(over: dict | None) -> str:
-    """One sentence (no final stop) on :func:`companion.studies.draws.pooled_readings`:
-    each claim's draws that hold and refute it and its pooled verdict, then what the gain
-    from each method's own start says about direct imitation."""
-    from companion.studies import readings
-
-    if over is None:
-        return "not computed, since the draws file predates this reading (make draws adds it)"
-    parts = [f"“{name}” holds in {c['holds_in']} of {c['draws']} draws and is refuted in "
-             f"{c['verdicts'].count('refuted')}, pooled {c['verdict']}" for name, c in over.items()]
-    g = over[readings.GAIN]
-    lost = g["verdicts"].count("refuted")
-    tail = (f". In {lost} of {g['draws']} draws direct imitation gains more from its own start "
-            "than Algorithm 1 does: there, what Algorithm 1 gains over direct imitation is its "
-            "better starting policy (the basis policy the bandit picks), not a faster line 6"
-            if lost else ". In no draw does direct imitation gain more from its own start")
-    return "; ".join(parts) + tail
-
-
 def costs_frame(inventory: list[dict]) -> pd.DataFrame:
     """The artifact cache's inventory (:func:`companion.pipeline.artifacts.inventory`) per
     stage: results, compute time, size on disk and the machines that built them."""
