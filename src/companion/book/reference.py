@@ -337,10 +337,16 @@ def draws_block(doc: dict) -> str:
     other = pooled_readings(doc["draws"])
     if other:
         lines += ["", f"{readings.LIST[:1].upper() + readings.LIST[1:]}, a secondary analysis added "
-                  f"after an audit (chapter 09, section 8; Holm over these {len(other)}):", ""]
+                  f"after an independent recomputation (chapter 09, section 8; Holm over these "
+                  f"{len(other)}):", ""]
+        book = next((d["readings"] for d in doc["draws"] if d["seed"] == BOOK_SEED), {})
         for name, c in other.items():
-            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws and is refuted in "
-                         f"{c['verdicts'].count('refuted')}; pooled **{c['verdict']}** "
+            mine = book.get(name)
+            here = (f"in the book's draw **{mine['verdict']}** ({fmt(mine['estimate'])} {c['unit']}, 95% "
+                    f"interval [{fmt(mine['lo'])}, {fmt(mine['hi'])}], {mine['trials']} trials); "
+                    if mine else "")
+            lines.append(f"- *{name}*: {here}over the draws it holds in {c['holds_in']} of {c['draws']} and is "
+                         f"refuted in {c['verdicts'].count('refuted')}; pooled **{c['verdict']}** "
                          f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
                          f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
     return "\n".join(lines)

@@ -32,7 +32,7 @@ from companion.paper import PAPER_TABLE2
 from companion.pipeline import artifacts, numerics, profiles
 from companion.pipeline.artifacts import REPO
 from companion.pipeline.display import show_progress
-from companion.racing import experts
+from companion.racing import experts, oracle
 from companion.racing.results import family, headline, run_experiment
 from companion.racing.table2 import table2
 from companion.studies import readings
@@ -91,6 +91,7 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
     bundle = experts.expert_bundle(config, progress=progress)
     t = table2(config, progress=progress)
     result = run_experiment(config, progress=progress, sensitivity_study=False)
+    candidates = oracle.oracle_candidates(config)
     return {"seed": config.seed, "profile": config.profile, "numerics": numerics.fingerprint(), "code": code(),
             "experts": {str(u): {"accepted": bundle.accepted(u), "runs_needed": bundle.runs_needed(u),
                                  "own_track_return": bundle.report[u]["mean_return"],
@@ -98,6 +99,9 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
                                  "finish_rate": bundle.report[u]["finish_rate"]} for u in (0, 1)},
             "trap": {r: trap(t, r) for r in READINGS},
             "reference_line": {"name": result.line_name, "value": result.line},
+            "oracle": {"candidates": {n: float(v) for n, v in candidates["value"].items()},
+                       "chosen": str(candidates.index[candidates["chosen"]][0]),
+                       "start": float(result.basis_values.max())},
             "headline": headline(t, result),
             "readings": {c["name"]: {k: v for k, v in c.items() if k != "name"}
                          for c in stats.to_json(readings.claims(result))}}
