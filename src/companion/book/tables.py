@@ -434,7 +434,8 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
 def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
     """Per draw: the best basis policy's start value, each oracle candidate's value
     (PPO without U, from random weights and from that basis policy; the one chosen on the
-    selection seeds marked), the oracle's value, and the reference line (chapter 08's
+    selection seeds, the oracle, marked), whether the oracle is above that start, and the
+    reference line (chapter 08's
     strongest context-unaware policy) with its name. A summary written before the
     candidates were recorded shows the oracle alone."""
     rows = {}
@@ -443,8 +444,9 @@ def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
         row = {"best basis policy at the start": figures(max(h["basis_values"]))}
         for name, v in o.get("candidates", {}).items():
             row[f"PPO {name}"] = figures(v) + (" (chosen)" if name == o.get("chosen") else "")
-        row |= {"oracle π*": figures(h["oracle_value"]),
-                "oracle above the start": "yes" if h["oracle_value"] > max(h["basis_values"]) else "no",
+        if not o.get("candidates"):   # the chosen candidate's value is the oracle's
+            row["oracle π*"] = figures(h["oracle_value"])
+        row |= {"oracle above the start": "yes" if h["oracle_value"] > max(h["basis_values"]) else "no",
                 "reference line": f"{figures(line['value'])} ({line['name']})"}
         rows[s["seed"]] = row
     return pd.DataFrame(rows).T.rename_axis("pipeline seed")
