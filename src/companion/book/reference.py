@@ -337,7 +337,7 @@ def draws_block(doc: dict) -> str:
     other = pooled_readings(doc["draws"])
     if other:
         lines += ["", f"{readings.LIST[:1].upper() + readings.LIST[1:]}, a secondary analysis added "
-                  f"after an independent recomputation (chapter 09, section 8; Holm over these "
+                  f"after an independent recomputation (chapter 09, section 8; over the draws, chapter 11; Holm over these "
                   f"{len(other)}):", ""]
         book = next((d["readings"] for d in doc["draws"] if d["seed"] == BOOK_SEED), {})
         for name, c in other.items():
