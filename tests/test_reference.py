@@ -230,6 +230,13 @@ def test_another_pipeline_seed_is_exact_against_its_draw_else_one_more_draw(tmp_
     # a draw of seed 1 made on another kind of CPU is not exact for this one
     other_cpu = {**seed1, "numerics": {"cpu_isa": "avx512"}}
     assert reference.judge_seed(other_cpu, 1, ref, draws).attrs["mode"].startswith("another pipeline seed (1)")
+    # with no reference file, another seed is still one more draw against the draws (never
+    # written as the reference), and with nothing to judge it by it is refused
+    alone = reference.judge_seed(seed7, 7, None, draws)
+    assert alone["ok"].all() and alone.attrs["mode"].startswith("another pipeline seed (7): one more draw")
+    assert _failed(reference.judge_seed(broken, 7, None, draws)) == ["Table 2 mu_0 l_k"]
+    with pytest.raises(ValueError, match="no reference file and no draws file"):
+        reference.judge_seed(seed7, 7, None, tmp_path / "none.json")
 
 
 def test_update_at_another_pipeline_seed_is_refused_before_any_work(capsys, monkeypatch):

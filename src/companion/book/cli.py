@@ -294,9 +294,9 @@ def _check(args) -> None:
             os.environ[profiles.SEED_VAR] = str(args.seed)
     except ValueError as err:
         raise UserError(str(err)) from None
-    if args.stage == "check" and args.update and args.config.seed != reference.BOOK_SEED:
-        raise UserError(f"--update at pipeline seed {args.config.seed}: the reference files hold the book's "
-                        f"own draw (seed {reference.BOOK_SEED}); make draws writes the other seeds' draws")
+    refused = reference.update_refused(args.config.seed) if args.stage == "check" and args.update else None
+    if refused:
+        raise UserError(refused)
     if args.scheduler:
         _check_scheduler(args.scheduler)
     if args.json and not Path(args.json).resolve().parent.is_dir():

@@ -214,15 +214,15 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     :returns: (all within tolerance, the difference table)."""
     config = profiles.resolve(config)
     profile = config.profile
-    if update and config.seed != BOOK_SEED and reference is None:
-        raise ValueError(f"check --update at pipeline seed {config.seed}: the reference files hold the "
-                         f"book's own draw (pipeline seed {BOOK_SEED}); another seed's draw is written "
-                         f"by make draws")
+    refused = update_refused(config.seed) if update and reference is None else None
+    if refused:
+        raise ValueError(refused)
     fresh = collect(table2(config), run_experiment(config, sensitivity_study=False, progress=False))
     target = Path(reference) if reference else current(config)
-    if config.seed != BOOK_SEED and reference is None and target is not None and target.exists():
-        diff = judge_seed(fresh, config.seed, json.loads(target.read_text()), draws_path(config))
-        diff.attrs["reference"] = diff.attrs.get("reference", str(target))
+    if config.seed != BOOK_SEED and reference is None:   # another draw: never written as the reference
+        ref = json.loads(target.read_text()) if target is not None and target.exists() else None
+        diff = judge_seed(fresh, config.seed, ref, draws_path(config))
+        diff.attrs.setdefault("reference", str(target))
         return bool(diff["ok"].all()), diff
     if update or target is None or not target.exists():
         target = Path(reference) if reference else path(config)
@@ -238,13 +238,25 @@ def check(config: profiles.Config | str | None = None, update: bool = False, ref
     return bool(diff["ok"].all()), diff
 
 
-def judge_seed(fresh: dict, seed: int, ref: dict, draws_file: Path | None = None) -> pd.DataFrame:
+def update_refused(seed: int) -> str | None:
+    """Why ``check --update`` is refused at pipeline seed ``seed``, or None at the book's
+    seed: the reference files hold the book's own draw."""
+    if seed == BOOK_SEED:
+        return None
+    return (f"--update at pipeline seed {seed}: the reference files hold the book's own draw "
+            f"(seed {BOOK_SEED}); make draws writes the other seeds' draws")
+
+
+def judge_seed(fresh: dict, seed: int, ref: dict | None, draws_file: Path | None = None) -> pd.DataFrame:
     """A build at pipeline seed ``seed`` (not the book's): :func:`compare` exactly with the
     draws file's draw at that seed when that draw has the build's numerics fingerprint,
     else :func:`judge` as one more draw against the spread of the draws (``ref``, the
-    book's reference, gives the statistical noise). ``attrs["reference"]`` names the file
-    compared with when it is the draws file."""
+    book's reference, gives the statistical noise; without one, the draws file's first
+    draw does). ``attrs["reference"]`` names the file compared with when it is the draws
+    file. With neither a reference nor a draws file there is nothing to judge another
+    draw by: ValueError."""
     doc = json.loads(Path(draws_file).read_text()) if draws_file and Path(draws_file).exists() else {}
+    heads = [d["headline"] for d in doc.get("draws", [])]
     mine = [d["headline"] for d in doc.get("draws", []) if d.get("seed") == seed]
     if mine and mine[0].get("numerics") == fresh.get("numerics"):
         diff = compare(fresh, mine[0], exact=True)
@@ -252,8 +264,10 @@ def judge_seed(fresh: dict, seed: int, ref: dict, draws_file: Path | None = None
                               f"file (the reference files hold seed {BOOK_SEED})")
         diff.attrs["reference"] = str(draws_file)
         return diff
-    diff = judge(fresh, ref, draws_file, why=f"another pipeline seed ({seed})")
-    return diff
+    if ref is None and not heads:
+        raise ValueError(f"pipeline seed {seed}: no reference file and no draws file to judge this draw by "
+                         f"(make book at seed {BOOK_SEED} writes the reference, make draws the draws)")
+    return judge(fresh, ref if ref is not None else heads[0], draws_file, why=f"another pipeline seed ({seed})")
 
 
 def judge(fresh: dict, ref: dict, draws_file: Path | None = None, why: str | None = None) -> pd.DataFrame:
