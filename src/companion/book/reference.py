@@ -340,14 +340,16 @@ def draws_block(doc: dict) -> str:
              f"{p['accepted']}: the paper's trap holds in {p['trap']['experts']} in the experts' reading and "
              f"in {p['trap']['clones']} in the clones'. Each claim pooled with the draw as the unit "
              "(one-sample t over the draws' estimates, Holm within each list):"]
+    def pooled_text(c: dict) -> str:
+        return (f"pooled **{c['verdict']}** ({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
+                f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
+
     for label in FAMILIES:
         names = sorted(n for n in p["claims"] if family(n) == label)
         lines += ["", f"{label[:1].upper() + label[1:]} (Holm over these {len(names)}):", ""]
         for name in names:
             c = p["claims"][name]
-            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; pooled **{c['verdict']}** "
-                         f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
-                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
+            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; {pooled_text(c)}")
     other = pooled_readings(doc["draws"])
     if other:
         lines += ["", f"{readings.LIST[:1].upper() + readings.LIST[1:]}, a secondary analysis added "
@@ -360,9 +362,7 @@ def draws_block(doc: dict) -> str:
                     f"interval [{fmt(mine['lo'])}, {fmt(mine['hi'])}], {mine['trials']} trials); "
                     if mine else "")
             lines.append(f"- *{name}*: {here}over the draws it holds in {c['holds_in']} of {c['draws']} and is "
-                         f"refuted in {c['verdicts'].count('refuted')}; pooled **{c['verdict']}** "
-                         f"({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
-                         f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
+                         f"refuted in {c['verdicts'].count('refuted')}; {pooled_text(c)}")
     return "\n".join(lines)
 
 

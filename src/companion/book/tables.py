@@ -411,14 +411,15 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     rows (list, claim), the paper's claims first, each list its own Holm family."""
     from companion.racing.results import FAMILIES, family
 
+    lists = {name: c.get("list", family(name)) for name, c in pooled["claims"].items()}
+
     def order(kv):   # the paper's list first, then the book's, then any other list
-        listed = kv[1].get("list", family(kv[0]))
-        return FAMILIES.index(listed) if listed in FAMILIES else len(FAMILIES)
+        return FAMILIES.index(lists[kv[0]]) if lists[kv[0]] in FAMILIES else len(FAMILIES)
 
     rows = {}
     for name, c in sorted(pooled["claims"].items(), key=order):
         widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
-        rows[(c.get("list", family(name)), name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
+        rows[(lists[name], name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
                       "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
                       ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
                       "verdict over draws": c["verdict"],
@@ -435,9 +436,8 @@ def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
     """Per draw: the best basis policy's start value, each oracle candidate's value
     (PPO without U, from random weights and from that basis policy; the one chosen on the
     selection seeds, the oracle, marked), whether the oracle is above that start, and the
-    reference line (chapter 08's
-    strongest context-unaware policy) with its name. A summary written before the
-    candidates were recorded shows the oracle alone."""
+    reference line (chapter 08's strongest context-unaware policy) with its name. A
+    summary written before the candidates were recorded shows the oracle alone."""
     rows = {}
     for s in summaries:
         h, line, o = s["headline"], s["reference_line"], s.get("oracle", {})
@@ -450,6 +450,22 @@ def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
                 "reference line": f"{figures(line['value'])} ({line['name']})"}
         rows[s["seed"]] = row
     return pd.DataFrame(rows).T.rename_axis("pipeline seed")
+
+
+def readings_counts(over: dict | None) -> dict[str, str]:
+    """Glue values for each claim of :func:`companion.studies.draws.pooled_readings`:
+    ``r_<key>_holds`` ("2 of 5"), ``r_<key>_refuted`` and ``r_<key>_pooled`` (the verdict
+    over the draws), ``<key>`` from :data:`companion.studies.readings.KEYS`; dashes when
+    there are no pooled readings."""
+    from companion.studies import readings
+
+    out = {}
+    for name, key in readings.KEYS.items():
+        o = over[name] if over else None
+        out[f"r_{key}_holds"] = f"{o['holds_in']} of {o['draws']}" if o else "—"
+        out[f"r_{key}_refuted"] = f"{o['verdicts'].count('refuted')}" if o else "—"
+        out[f"r_{key}_pooled"] = o["verdict"] if o else "not computed"
+    return out
 
 
 def readings_frame(other, first, trials: int) -> pd.DataFrame:

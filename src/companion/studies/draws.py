@@ -100,8 +100,7 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
             "trap": {r: trap(t, r) for r in READINGS},
             "reference_line": {"name": result.line_name, "value": result.line},
             "oracle": {"candidates": {n: float(v) for n, v in candidates["value"].items()},
-                       "chosen": str(candidates.index[candidates["chosen"]][0]),
-                       "start": float(result.basis_values.max())},
+                       "chosen": str(candidates.index[candidates["chosen"]][0])},
             "headline": headline(t, result),
             "readings": {c["name"]: {k: v for k, v in c.items() if k != "name"}
                          for c in stats.to_json(readings.claims(result))}}

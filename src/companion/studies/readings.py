@@ -35,6 +35,8 @@ LIST = "another reading of the paper's speed claims"
 ARM_FOUND = "finds the best basis policy faster than plain UCB, per episode"
 GAIN = "improves faster than direct imitation, from its own start"
 NAMES = (ARM_FOUND, GAIN)
+KEYS = {ARM_FOUND: "arm", GAIN: "gain"}
+"""each claim's short name in the chapters' glue keys"""
 QUOTES = {ARM_FOUND: ("finds the best basis policy function much faster than MAB without causal bounds",
                       "Sec. 4"),
           GAIN: ("improves the learner's policy faster compared to existing imitation learning methods",
