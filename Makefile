@@ -68,9 +68,12 @@ book: $(STAMP)
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
-	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full || { \
+	COMPANION_PROFILE=full OMP_NUM_THREADS=1 $(PY) -m companion check --profile full; rc=$$?; \
+	if [ $$rc = 3 ]; then \
+	  echo "make book: the book is built; a results file above is stale (chapter 11 says so): run make draws"; \
+	elif [ $$rc != 0 ]; then \
 	  echo "make book: results moved beyond tolerance of the file named above (what to do if"; \
-	  echo "  the change is deliberate is printed above it)"; exit 1; }
+	  echo "  the change is deliberate is printed above it)"; exit 1; fi
 
 # Five draws of the racing chain at the full profile (pipeline seeds 0-4, each cached under its
 # seed), pooled, into results/draws-full-<machine>.json (one file per kind of CPU: other kernels

@@ -31,9 +31,14 @@ from pathlib import Path
 from unittest import mock
 
 import jupytext
+import nbval.kernel
 import nbval.plugin
 import pytest
 import yaml
+
+from companion.pipeline import session
+
+session.start()   # the tests run the pipeline: set up as the command line does (before NumPy loads)
 
 ROOT = Path(__file__).resolve().parent
 CACHE_VAR = "NBVAL_JUPYTER_CACHE"
@@ -166,7 +171,11 @@ class JupytextNotebook(nbval.plugin.IPyNbFile):
             yield from super().collect()
 
     def setup(self):
-        super().setup()
+        from companion.book.chapters import IpcKernelManager
+
+        # nbval starts the kernel here: over IPC, where ipykernel does not warn (chapters.over_ipc)
+        with mock.patch.object(nbval.kernel, "KernelManager", IpcKernelManager):
+            super().setup()
         if not os.environ.get(CACHE_VAR):
             return
         self.outputs = _Outputs(self.nb, self.kernel)

@@ -32,6 +32,8 @@ import tempfile
 import time
 
 COUNTS = {"env": 0, "grad": 0}
+STAGES = ("experts", "dataset", "basis", "table2", "oracle", "headroom", "transfer")
+"""the stages of one draw, in order"""
 
 
 def _count_calls():
@@ -99,10 +101,16 @@ def bare_costs(repeats: int = 2000) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from companion.pipeline import session
+
+    session.start()   # set up as python -m companion does (companion.pipeline.session)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--profile", choices=("ci", "full"), default="ci")
     p.add_argument("--cache", default=None, help="artifact folder (default: a new temporary one)")
     p.add_argument("--json", default=None, help="also write the table here")
+    p.add_argument("--stages", nargs="*", default=None, choices=STAGES,
+                   help="only these stages, in the chain's order (default: all; none: the bare costs alone)")
+    p.add_argument("--repeats", type=int, default=2000, help="repeats of each bare cost's measurement")
     args = p.parse_args(argv)
     os.environ["COMPANION_CACHE"] = args.cache or tempfile.mkdtemp(prefix="bench-pipeline-")
     os.environ["COMPANION_JOBS"] = "1"
@@ -111,19 +119,21 @@ def main(argv: list[str] | None = None) -> int:
     from companion.pipeline import profiles
     from companion.racing import basis, ceiling, experts, oracle, results, table2
 
-    config = profiles.resolve(args.profile)
+    config = profiles.Config.from_env(args.profile, jobs=1, progress=False)
     stages = {
-        "experts": lambda: experts.expert_bundle(config, jobs=1),
+        "experts": lambda: experts.expert_bundle(config),
         "dataset": lambda: experts.load_dataset(config),
         "basis": lambda: basis.load_basis(config),
         "table2": lambda: table2.table2(config),
-        "oracle": lambda: oracle.load_oracle(config, False, 1),
+        "oracle": lambda: oracle.load_oracle(config),
         "headroom": lambda: ceiling.references(config),
-        "transfer": lambda: results.run_experiment(config, jobs=1, progress=False, sensitivity_study=False),
+        "transfer": lambda: results.run_experiment(config, sensitivity_study=False),
     }
-    costs = bare_costs()
+    costs = bare_costs(args.repeats)
     rows = {}
     for name, run in stages.items():
+        if args.stages is not None and name not in args.stages:
+            continue
         before = dict(COUNTS)
         wall, cpu = time.perf_counter(), time.process_time()
         run()

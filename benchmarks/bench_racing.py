@@ -100,6 +100,9 @@ def ray_costs(poses: list) -> tuple[float, float]:
 
 
 def main(argv=None) -> int:
+    from companion.pipeline import session
+
+    session.start()   # set up as python -m companion does (companion.pipeline.session)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=200_000)
     args = p.parse_args(argv)

@@ -39,7 +39,8 @@ def train(context: int, steps: int, seed: int, preset: str = "fast") -> PPO:
     n_envs, kwargs = PRESETS[preset]
     env = make_vec_env(racing.ENV_ID, n_envs=n_envs, seed=seed,
                        vec_env_cls=DummyVecEnv,
-                       env_kwargs={"p_straight": 1.0 if context == 0 else 0.0})
+                       env_kwargs={"p_straight": 1.0 if context == 0 else 0.0,
+                                   "render_mode": None})   # make_vec_env's default, rgb_array, is refused
     model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
     return model.learn(total_timesteps=steps)
 
@@ -59,6 +60,9 @@ def row(name: str, policy, episodes: int, seed: int) -> dict:
 
 
 def main(argv=None) -> int:
+    from companion.pipeline import session
+
+    session.start()   # set up as python -m companion does (companion.pipeline.session)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--straight-steps", type=int, default=50_000)
     p.add_argument("--curve-steps", type=int, default=300_000)

@@ -40,12 +40,17 @@ def run_chapter(path: Path, timeout: int) -> tuple[bool, float, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from companion.pipeline import session
+
+    session.start()   # set up as python -m companion does (companion.pipeline.session)
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--json", default=None, help="write the rows here")
     ap.add_argument("--timeout", type=int, default=3600)
+    ap.add_argument("--chapters", type=Path, nargs="+", default=None,
+                    help="these chapter files instead of the book's (default: every chapter after 03)")
     args = ap.parse_args(argv)
-    chapters = [p for p in toc_order() if is_notebook(p) and p.stem not in SKIP]
+    chapters = args.chapters or [p for p in toc_order() if is_notebook(p) and p.stem not in SKIP]
     os.environ.update(COMPANION_PROFILE="ci", COMPANION_PROGRESS="0", OMP_NUM_THREADS="1")
     rows = []
     for s in args.seeds:

@@ -20,21 +20,12 @@ import os
 import numpy as np
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--profile", default="full", choices=("ci", "full"))
-    p.add_argument("--seeds", type=int, default=3)
-    p.add_argument("--jobs", type=int, default=2)
-    args = p.parse_args(argv)
-    os.environ["COMPANION_PROFILE"] = args.profile
-
+def report(table, curves: dict[str, np.ndarray], oracle_value: float) -> None:
+    """Print the search: the oracle's value, the table of
+    :func:`companion.studies.search.ranking`, each scheme's mean evaluation curve and the
+    sd of its final values across seeds."""
     import pandas as pd
 
-    from companion.racing import oracle
-    from companion.studies import search
-
-    table, curves = search.finetune_search(args.profile, seeds=args.seeds, jobs=args.jobs)
-    _, oracle_value = oracle.load_oracle(args.profile)
     with pd.option_context("display.width", 160, "display.precision", 3):
         print(f"oracle value {oracle_value:.3f}")
         print(table)
@@ -42,6 +33,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:>14s}: " + " ".join(f"{v:6.3f}" for v in c.mean(axis=0)))
     print("(mean evaluation curve, one value every M episodes; sd across seeds at the end: "
           + ", ".join(f"{n} {np.std(c[:, -1], ddof=1):.3f}" for n, c in curves.items()) + ")")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from companion.pipeline import session
+
+    session.start()   # set up as python -m companion does (companion.pipeline.session)
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--profile", default="full", choices=("ci", "full"))
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--jobs", type=int, default=2)
+    args = p.parse_args(argv)
+    os.environ["COMPANION_PROFILE"] = args.profile
+
+    from companion.pipeline import profiles
+    from companion.racing import oracle
+    from companion.studies import search
+
+    config = profiles.Config.from_env(args.profile, jobs=args.jobs)
+    table, curves = search.finetune_search(config, seeds=args.seeds)
+    _, oracle_value = oracle.load_oracle(config)
+    report(table, curves, oracle_value)
     return 0
 
 

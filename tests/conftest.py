@@ -15,6 +15,7 @@ settings.register_profile("companion", derandomize=True, deadline=None)
 settings.load_profile("companion")
 
 from companion.racing import experts, table2
+from companion.pipeline import profiles
 from standins import STAND_IN, TINY, TINY_BASIS, TINY_PPO
 
 
@@ -32,7 +33,7 @@ def built(tmp_path_factory):
         mp.setenv("COMPANION_JOBS", "1")   # the stand-in env and the patches live in this process
         mp.setattr(experts, "PPO_KWARGS", TINY_PPO)
         mp.setattr(experts, "N_ENVS", 1)
-        table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+        table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     return root
 
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from companion.pipeline import profiles
 from companion.bandit.model import (BUDGETS, BanditModel, FixedArm, budget, check_theorem1, example1,
                               random_model, run_policy, simulate_regret)
 from companion.ucb import CausalUCB
@@ -130,5 +131,5 @@ def test_simulate_regret_fixed_arm_and_determinism():
 
 def test_budgets_for_both_profiles():
     assert set(BUDGETS) == {"ci", "full"}
-    assert budget("full").seeds >= 100 and budget("full").horizon >= 10_000
-    assert budget("ci").random_models >= 1_000
+    assert budget(profiles.Config("full")).seeds >= 100 and budget(profiles.Config("full")).horizon >= 10_000
+    assert budget(profiles.Config("ci")).random_models >= 1_000

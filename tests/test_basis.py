@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from companion.racing import basis, experts, table2
+from companion.pipeline import profiles
 from companion.racing.experts import ExpertDataset
 from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, _folders
 
@@ -93,7 +94,7 @@ def test_the_learner_never_reads_the_hidden_context(cache, monkeypatch):
     """The basis stage rebuilt with every way to U closed (the hidden-context file and its
     loader both raise) succeeds and gives the same clusters and the same policies."""
     kw = dict(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
-    before = basis.load_basis("ci", **kw)
+    before = basis.load_basis(profiles.Config("ci"), **kw)
     for folder in _folders(cache, "basis"):
         shutil.rmtree(cache / folder)
     real_load = np.load
@@ -108,7 +109,7 @@ def test_the_learner_never_reads_the_hidden_context(cache, monkeypatch):
 
     monkeypatch.setattr(np, "load", guarded)
     monkeypatch.setattr(experts, "load_hidden_contexts", refuse)
-    after = basis.load_basis("ci", **kw)
+    after = basis.load_basis(profiles.Config("ci"), **kw)
     assert _folders(cache, "basis")                                   # it was rebuilt
     assert np.array_equal(before.labels, after.labels)
     for a, b in zip([*before.policies, before.direct_imitation], [*after.policies, after.direct_imitation]):
@@ -119,10 +120,10 @@ def test_the_learner_never_reads_the_hidden_context(cache, monkeypatch):
 
 
 def test_table_json_schema(cache):
-    t = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    t = table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     js = t.to_json()
     assert {"profile", "gamma", "v_min", "v_max", "n_expert_episodes", "n_eval_episodes", "arms"} <= set(js)
-    assert len(js["arms"]) == basis.load_basis(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).k
+    assert len(js["arms"]) == basis.load_basis(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).k
     for arm in js["arms"]:
         assert {"p", "empirical_mean", "true_value", "true_value_se", "lower", "upper",
                 "context_agreement"} <= set(arm)
@@ -134,21 +135,21 @@ def test_table_json_schema(cache):
 
 
 def test_same_seed_same_table_on_a_rebuild(cache):
-    first = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
+    first = table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
     for stage in ("dataset", "basis", "table2"):                  # rebuild all but the experts
         for f in _folders(cache, stage):
             shutil.rmtree(cache / f)
-    second = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
+    second = table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN).to_json()
     assert first == second
-    other = table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS.__class__(
+    other = table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS.__class__(
         **{**TINY_BASIS.__dict__, "seed": 2}), env_id=STAND_IN).to_json()
     assert other != first
 
 
 def test_damaged_policy_file_is_rebuilt(cache):
-    b = basis.load_basis(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    b = basis.load_basis(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     (folder,) = _folders(cache, "basis")
     (cache / folder / "mu_0.pt").write_bytes(b"not a policy")
-    again = basis.load_basis(expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+    again = basis.load_basis(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
     a, c = b.policies[0].state_dict(), again.policies[0].state_dict()
     assert all(torch.equal(a[k], c[k]) for k in a)

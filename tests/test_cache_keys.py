@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pytest
 
-import companion
 from companion.pipeline import artifacts
+from companion.pipeline import profiles
+from companion.pipeline.layers import LAYERS, PRESENTATION, layer_of
 
 SRC = Path(artifacts.__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
@@ -23,11 +24,12 @@ STAGES = ("experts", "dataset", "basis", "table2", "transfer-trial")
 
 SCRIPT = """
 import json, os, sys
+from companion.pipeline import profiles
 from companion.racing import experts, table2, transfer
 from standins import STAND_IN, TINY, TINY_BASIS, TINY_PPO, stand_in_setup
 experts.PPO_KWARGS, experts.N_ENVS = TINY_PPO, 1
-table2.table2("ci", expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
-transfer.run_trials(stand_in_setup(episodes=8, eval_every=4), 1, jobs=1, progress=False)
+table2.table2(profiles.Config("ci"), expert_budget=TINY, budget=TINY_BASIS, env_id=STAND_IN)
+transfer.run_trials(stand_in_setup(episodes=8, eval_every=4), 1, profiles.Config("ci"))
 root = os.environ["COMPANION_CACHE"]
 print(json.dumps(sorted(os.listdir(root))))
 """
@@ -112,30 +114,29 @@ def _modules() -> list[str]:
                   for p in SRC.rglob("*.py") if p.name != "__main__.py")
 
 
-@pytest.mark.parametrize("module", [m for m in _modules() if not m.startswith(companion.PRESENTATION)])
+@pytest.mark.parametrize("module", [m for m in _modules() if not m.startswith(PRESENTATION)])
 def test_no_module_outside_the_book_layer_imports_presentation(module):
     artifacts.code_key(module)   # raises if a figure or a book table is in the closure
 
 
 def test_every_import_points_to_a_lower_layer_or_its_own():
-    """The layer table in companion/__init__.py is the rule; this reads every import."""
+    """The layer table in companion/pipeline/layers.py is the rule; this reads every import."""
     bad = []
     for m in _modules():
-        here = companion.layer_of(m)
+        here = layer_of(m)
         for dep in artifacts.package_imports(m):
-            there = companion.layer_of(dep)
-            if companion.LAYERS[there] > companion.LAYERS[here] or \
-                    (companion.LAYERS[there] == companion.LAYERS[here] and there != here):
+            there = layer_of(dep)
+            if LAYERS[there] > LAYERS[here] or (LAYERS[there] == LAYERS[here] and there != here):
                 bad.append(f"{m} ({here or 'root'}) imports {dep} ({there or 'root'})")
     assert not bad, "\n".join(bad)
 
 
 def test_every_layer_is_a_folder_that_says_its_job():
-    for layer in companion.LAYERS:
+    for layer in LAYERS:
         if layer:
             doc = importlib.import_module(f"companion.{layer}").__doc__
             assert (SRC / layer / "__init__.py").is_file() and doc and doc.strip(), layer
-    assert {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").exists()} == set(companion.LAYERS) - {""}
+    assert {p.name for p in SRC.iterdir() if p.is_dir() and (p / "__init__.py").exists()} == set(LAYERS) - {""}
 
 
 def test_presentation_in_a_stage_is_refused():
@@ -199,11 +200,12 @@ def test_the_environment_factorys_code_is_in_the_trial_key(tmp_path):
     assert _python(SETUP_KEY, package=package) != before
 
 
-KEY = "from companion.pipeline import artifacts; print(artifacts.artifact_key({'stage': 'experts'}))"
+KEY = ("from companion.pipeline import session; session.start(); "   # pins first, as the entry points do
+       "from companion.pipeline import artifacts; print(artifacts.artifact_key({'stage': 'experts'}))")
 
 
 def test_a_users_kernel_choice_is_in_every_key(monkeypatch):
-    """numerics.pin() lets a user's ATEN_CPU_CAPABILITY win; PyTorch then runs other
+    """numerics.pin() (in session.start) lets a user's ATEN_CPU_CAPABILITY win; PyTorch then runs other
     kernels and PPO trains other experts, so the key must differ (it holds the
     fingerprint of the code paths that run)."""
     monkeypatch.delenv("ATEN_CPU_CAPABILITY", raising=False)

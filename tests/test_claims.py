@@ -352,3 +352,51 @@ def test_the_two_lists_print_apart_with_the_papers_words():
     assert both.index.names == ["list", "claim"] and len(both) == sum(map(len, lists.values()))
     text = report.lists_summary(lists)
     assert text.index("**The paper's") < text.index("**The book's") and "The paper: “" in text
+
+
+# ---------------------------------------------------------------------------------------
+# The claims' wording (companion.book.claims)
+
+
+def test_the_papers_words_a_claim_tests():
+    from companion.book import claims as report
+
+    assert report.source("less variance than plain UCB") == "“enjoys the lowest training variance” (Sec. 4)"
+    assert report.source("closes half the gap") == report.MISSING == "—"   # a test of the book's own
+
+
+def test_a_number_and_a_p_value_as_printed():
+    from companion.book import claims as report
+
+    assert report.fmt(0.12345) == "0.123" and report.fmt(0.12345, 2) == "0.12"
+    assert report.fmt(None) == "—" and report.fmt(math.nan) == "—"
+    assert report.p_text(0.0312) == "0.031" and report.p_text(0.00005) == "< 0.0001"
+    assert report.p_relation(0.0312) == "= 0.031" and report.p_relation(0.00005) == "< 0.0001"
+
+
+def test_worded_puts_the_papers_words_first_and_label_names_the_family():
+    from companion.book import claims as report
+
+    claims = family()
+    f = report.worded(claims)
+    assert list(f.columns)[0] == "the paper's words"
+    assert f.loc["fewer episodes on the worse arm than plain UCB", "the paper's words"] == \
+        "“This reduces the number of times the suboptimal basis policy function is explored.” (Sec. 4)"
+    assert f.loc["few trials", "the paper's words"] == "—"
+    own = [c for c in claims if c.name not in report.SOURCES]
+    assert "the paper's words" not in report.worded(own, always=False)
+    assert "the paper's words" in report.worded(own)
+    assert report.label("the book's own tests", own) == "The book's own tests (Holm over these 2)"
+
+
+def test_show_lists_displays_each_heading_then_its_table(monkeypatch):
+    import IPython.display
+
+    from companion.book import claims as report
+
+    shown = []
+    monkeypatch.setattr(IPython.display, "display", shown.append)
+    lists = {"the book's own tests": family()}
+    report.show_lists(lists)
+    assert len(shown) == 2 and shown[0].data == "**The book's own tests (Holm over these 3)**"
+    assert list(shown[1].data.index) == [c.name for c in family()]

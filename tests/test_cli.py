@@ -14,6 +14,7 @@ EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "b
                  "table2": {"arms", "v_min", "v_max"}, "oracle": {"oracle_value", "steps"},
                  "transfer": {"methods", "claims", "trials"}, "study": {"bandit", "racing"}, "all": {"stages"},
                  "check": {"ok", "moved", "mode"}, "readme": {"current"}, "draws": {"draws", "pooled", "provenance"}}
+CI = profiles.Config("ci")
 EXTRA_ARGS = {"readme": ["--check"],   # a test must not rewrite the README
               "draws": ["--seeds", "0"]}   # the book's own draw: built for the other stages already
 
@@ -21,17 +22,121 @@ EXTRA_ARGS = {"readme": ["--check"],   # a test must not rewrite the README
 @pytest.mark.parametrize("stage", list(EXPECTED_KEYS))
 def test_each_stage_runs_under_ci(stage, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("COMPANION_JOBS", "2")      # the real environment exists in worker processes
+    if stage == "check":    # no reference yet: this build's numbers are written as one (in a tmp folder)
+        monkeypatch.setattr(reference, "FOLDER", tmp_path / "results")
+    if stage == "readme":   # a copy of the README whose claims are current
+        _readme_copy(tmp_path, monkeypatch, current=True)
     out = tmp_path / f"{stage}.json"
     rc = cli.main([stage, "--profile", "ci", "--json", str(out), *EXTRA_ARGS.get(stage, [])])
+    assert rc == 0
     doc = json.loads(out.read_text())
-    if stage == "check" and not reference.path("ci").exists():
-        # a kind of CPU with no reference of its own: one more draw, which the ci profile's
-        # few trials may move beyond the noise of another kind's numbers (the table says so)
-        assert rc in (0, 1) and doc["mode"].startswith("another machine"), (rc, doc["mode"])
-    else:
-        assert rc == 0
     assert EXPECTED_KEYS[stage] <= set(doc), set(doc)
     assert f"json: {out}" in capsys.readouterr().out
+    if stage == "check":
+        assert doc["ok"] is True and doc["moved"] == [] and doc["mode"] == "exact", doc["mode"]
+        assert [p.name for p in (tmp_path / "results").iterdir()] == [reference.path(CI).name]
+    if stage == "readme":
+        assert doc["current"] is True
+
+
+# ---- check and readme: each outcome from inputs the test sets up ---------------------------
+
+def _readme_copy(tmp_path, monkeypatch, current: bool):
+    """A copy of the README, its claims block made current from the committed reference
+    (or left stale), that ``python -m companion readme`` reads and writes instead of the
+    repository's."""
+    readme = tmp_path / "README.md"
+    readme.write_text(reference.README.read_text())
+    sync = reference.sync_readme
+    sync(readme=readme)
+    if not current:
+        text = readme.read_text()
+        readme.write_text(text.replace(reference.END, "- *a claim the results do not make*\n" + reference.END))
+    monkeypatch.setattr(reference, "sync_readme", lambda check=False: sync(check=check, readme=readme))
+    return readme
+
+
+@pytest.mark.parametrize("check, current, rc", [(True, True, 0), (True, False, 1), (False, False, 0)])
+def test_readme_says_whether_its_claims_are_current(check, current, rc, tmp_path, monkeypatch, capsys):
+    readme = _readme_copy(tmp_path, monkeypatch, current=current)
+    before = readme.read_text()
+    out = tmp_path / "readme.json"
+    assert cli.main(["readme", "--json", str(out), *(["--check"] if check else [])]) == rc
+    assert json.loads(out.read_text()) == {"current": current}
+    if check:   # --check never writes
+        assert readme.read_text() == before
+        said = capsys.readouterr().out
+        assert ("are current" in said) == current and ("differ" in said) == (not current)
+    else:
+        assert "a claim the results do not make" not in readme.read_text()
+        assert reference.sync_readme(check=True) is True
+
+
+COMMITTED = sorted((reference.REPO / "results").glob("reference-ci-*.json"))
+
+
+@pytest.fixture
+def headline(tmp_path, monkeypatch):
+    """``check`` without a pipeline run: the fresh headline is a committed ci reference,
+    and the reference folder a tmp folder the test fills. Returns (fresh, folder)."""
+    fresh = {k: v for k, v in json.loads(COMMITTED[0].read_text()).items() if k != "provenance"}
+    folder = tmp_path / "results"
+    folder.mkdir()
+    monkeypatch.setattr(reference, "FOLDER", folder)
+    monkeypatch.setattr(reference, "table2", lambda config: None)
+    monkeypatch.setattr(reference, "run_experiment", lambda config, **kw: None)
+    monkeypatch.setattr(reference, "collect", lambda t, r: json.loads(json.dumps(fresh)))
+    monkeypatch.setattr(reference, "draws_path", lambda config, fingerprint=None: None)
+    return fresh, folder
+
+
+def _write(path, ref: dict) -> None:
+    """A reference file as ``check --update`` writes it: made by this code (its provenance)."""
+    path.write_text(json.dumps({**ref, "provenance": reference.provenance()}))
+
+
+def _check(tmp_path, *args) -> tuple[int, dict]:
+    out = tmp_path / "check.json"
+    rc = cli.main(["check", "--profile", "ci", "--json", str(out), *args])
+    return rc, json.loads(out.read_text())
+
+
+@pytest.mark.parametrize("moved", [0.0, 0.5])
+def test_check_on_this_kind_of_cpu_is_exact(moved, headline, tmp_path, capsys):
+    fresh, folder = headline
+    ref = json.loads(json.dumps(fresh))
+    ref["oracle_value"] += moved
+    _write(reference.path(CI), ref)
+    rc, doc = _check(tmp_path)
+    assert doc["mode"].startswith("exact: the same numerics"), doc["mode"]
+    if moved:
+        assert rc == 1 and doc["ok"] is False
+        assert [m["quantity"] for m in doc["moved"]] == ["oracle value"]
+        assert doc["moved"][0]["difference"] == pytest.approx(-moved)
+        assert "--update" in capsys.readouterr().out
+    else:
+        assert rc == 0 and doc["ok"] is True and doc["moved"] == []
+
+
+@pytest.mark.parametrize("moved, rc", [(0.01, 0), (0.5, 1)])   # the oracle's tolerance is 0.03
+def test_check_against_another_kind_of_cpu_allows_the_noise(moved, rc, headline, tmp_path):
+    fresh, folder = headline
+    ref = json.loads(json.dumps(fresh))
+    ref["numerics"] = {**ref["numerics"], "cpu_vendor": "OtherVendor", "torch": "0.0+other"}   # other kernels
+    ref["oracle_value"] += moved
+    _write(folder / "reference-ci-OtherVendor-sse2.json", ref)
+    assert not reference.path(CI).exists()
+    got, doc = _check(tmp_path)
+    assert got == rc and doc["mode"].startswith("another machine"), doc["mode"]
+    assert [m["quantity"] for m in doc["moved"]] == ([] if rc == 0 else ["oracle value"])
+
+
+def test_check_update_writes_this_kind_of_cpu_file(headline, tmp_path, capsys):
+    fresh, folder = headline
+    rc = cli.main(["check", "--profile", "ci", "--update"])
+    assert rc == 0 and f"reference results written: {reference.path(CI)}" in capsys.readouterr().out
+    written = json.loads(reference.path(CI).read_text())
+    assert {k: v for k, v in written.items() if k != "provenance"} == fresh
 
 
 def test_every_stage_is_tested():
@@ -67,11 +172,12 @@ def test_a_real_failure_exits_non_zero_with_its_message(monkeypatch, capsys):
 
 
 def test_background_stages_run_in_a_child_and_a_failure_is_seen(monkeypatch):
-    config = profiles.resolve("ci")
-    assert cli._start_background(config, jobs=1) == []        # one job: nothing beside
-    monkeypatch.setattr(cli, "BACKGROUND", (profiles.resolve, profiles.check_profile))
-    done = cli._start_background(config, jobs=2)
+    import dataclasses
+
+    assert cli._start_background(profiles.Config("ci", jobs=1)) == []        # one job: nothing beside
+    monkeypatch.setattr(cli, "BACKGROUND", (dataclasses.astuple, profiles.check_profile))
+    done = cli._start_background(profiles.Config("ci", jobs=2))
     for proc in done:
         proc.join()
-    # resolve(config) returns it; check_profile(config) raises: a Config is not a name
+    # astuple(config) returns its fields; check_profile(config) raises: a Config is not a name
     assert [p.exitcode for p in done] == [0, 1]

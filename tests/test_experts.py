@@ -15,13 +15,14 @@ import pytest
 import torch
 
 from companion.pipeline import artifacts
+from companion.pipeline import profiles
 from companion.racing import experts
 from companion.racing.rollout import simulate
 from companion.racing import env as racing
 from standins import GAMMA, STAND_IN, TINY, TINY_BASIS, TINY_PPO, StandIn, _folders
 
 def test_the_expert_is_the_first_accepted_run(cache):
-    bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
+    bundle = experts.expert_bundle(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     for u in (0, 1):
         j = bundle.chosen[u]
         assert bundle.accepted(u) and bundle.runs_needed(u) == j + 1
@@ -38,7 +39,7 @@ def test_without_an_accepted_run_the_best_is_used_and_said(tmp_path, monkeypatch
     # a reference no run can come within the margin of: every run is trained, none accepted
     monkeypatch.setattr(experts, "track_references", lambda budget, env_id: {u: {"driver": "x", "mean_return": 9.0}
                                                                              for u in (0, 1)})
-    bundle = experts.expert_bundle(budget=TINY, env_id=STAND_IN)
+    bundle = experts.expert_bundle(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     for u in (0, 1):
         assert len(bundle.runs[u]) == TINY.max_runs[u] and not bundle.accepted(u)
         best = max(bundle.runs[u], key=lambda r: (r["finish_rate"] >= r["threshold"], r["mean_return"]))
@@ -58,14 +59,14 @@ def test_the_acceptance_rule():
 
 
 def test_dataset_has_no_context_field(cache):
-    data = experts.load_dataset(budget=TINY, env_id=STAND_IN)
+    data = experts.load_dataset(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     names = {f.name for f in dataclasses.fields(data)}
     assert names == {"observations", "actions", "rewards", "returns", "gamma"}
     assert not any("context" in n or n == "u" for n in names)
     assert len(data) == TINY.n_episodes
     z = np.load(cache / _folders(cache, "dataset")[0] / "dataset.npz")
     assert not any("context" in k for k in z.files)            # nor does the file the learner reads
-    hidden = experts.load_hidden_contexts(budget=TINY, env_id=STAND_IN)
+    hidden = experts.load_hidden_contexts(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     assert hidden.shape == (TINY.n_episodes,) and set(np.unique(hidden)) == {0, 1}
     # V_i is the discounted sum of the recorded rewards
     for r, v in zip(data.rewards, data.returns):
@@ -84,7 +85,7 @@ def test_same_seed_same_expert_weights(monkeypatch):
 
 
 def test_changed_parameter_rebuilds_only_what_depends_on_it(cache):
-    more = experts.load_dataset(budget=dataclasses.replace(TINY, n_episodes=50), env_id=STAND_IN)
+    more = experts.load_dataset(profiles.Config("ci"), budget=dataclasses.replace(TINY, n_episodes=50), env_id=STAND_IN)
     assert len(more) == 50
     assert len(_folders(cache, "dataset")) == 2
     assert len(_folders(cache, "experts")) == 1      # the experts do not depend on n_episodes
@@ -95,12 +96,12 @@ def test_changed_parameter_rebuilds_only_what_depends_on_it(cache):
 
 
 def test_damaged_file_is_rebuilt_not_used(cache):
-    data = experts.load_dataset(budget=TINY, env_id=STAND_IN)
+    data = experts.load_dataset(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     (folder,) = _folders(cache, "dataset")
     with open(cache / folder / "dataset.npz", "r+b") as f:
         f.seek(100)
         f.write(b"\x00garbage\x00")
-    again = experts.load_dataset(budget=TINY, env_id=STAND_IN)
+    again = experts.load_dataset(profiles.Config("ci"), budget=TINY, env_id=STAND_IN)
     np.testing.assert_array_equal(again.returns, data.returns)
     assert (cache / folder / "dataset.npz").read_bytes().find(b"\x00garbage\x00") < 0
 
@@ -123,7 +124,7 @@ def test_unreliable_expert_raises(tmp_path, monkeypatch):
     monkeypatch.setattr(experts, "N_ENVS", 1)
     weak = dataclasses.replace(TINY, timesteps=(128, 128), eval_episodes=5, min_finish_rate=1.0)
     with pytest.raises(experts.ExpertUnreliable, match="U=0"):
-        experts.load_experts(budget=weak, env_id=STAND_IN)
+        experts.load_experts(profiles.Config("ci"), budget=weak, env_id=STAND_IN)
 
 
 def _uniform(obs):

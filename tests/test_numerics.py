@@ -1,5 +1,6 @@
-"""The pinned floating-point code paths: set before NumPy and PyTorch load, a user's own
-setting wins, and the fingerprint reports the paths the process really runs."""
+"""The pinned floating-point code paths: set (by companion.pipeline.session.start) before
+NumPy and PyTorch load, a user's own setting wins, and the fingerprint reports the paths
+the process really runs."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import pytest
 from companion.pipeline import numerics, priority
 
 KEYS = (*numerics.PINS, "MKL_CBWR")
-PROBE = ("import json, companion, torch; from companion.pipeline import numerics; "
+PROBE = ("import json; from companion.pipeline import numerics, session; session.start(); import torch; "
          "print(json.dumps({'env': {k: __import__('os').environ.get(k) for k in (*numerics.PINS, 'MKL_CBWR')}, "
          "'fp': numerics.fingerprint()}))")
 
@@ -25,7 +26,7 @@ def _run(extra: dict[str, str]) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def test_importing_the_package_pins_every_path():
+def test_a_started_session_pins_every_path():
     d = _run({})
     assert d["env"] == {**numerics.PINS, "MKL_CBWR": None}
     assert d["fp"]["torch_cpu"] == "AVX2" and d["fp"]["mkl_cbwr"] == "unset"   # MKL is left alone
@@ -43,10 +44,10 @@ def test_the_fingerprint_names_the_libraries():
     assert {"torch", "torch_cpu", "mkl_cbwr", "openblas", "numpy", "machine"} <= set(fp)
 
 
-# ---- the package's other import-time setting: a niced kernel stays niced ----------------
+# ---- the session's other setting: a niced kernel stays niced -----------------------------
 
 AUTOGROUP = "/proc/self/autogroup"
-NICE_PROBE = ("import os, companion; "
+NICE_PROBE = ("import os; from companion.pipeline import session; session.start(); "
               "print(os.nice(0), repr(open('/proc/self/autogroup').read()))")
 
 

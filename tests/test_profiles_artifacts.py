@@ -10,14 +10,13 @@ def test_profile_from_environment(monkeypatch):
     assert profiles.current() == "ci"
     monkeypatch.delenv("COMPANION_PROFILE")
     assert profiles.current() == "full"
-    assert profiles.resolve("ci").budget({"ci": 1, "full": 2}) == 1
+    assert profiles.Config("ci").budget({"ci": 1, "full": 2}) == 1
     monkeypatch.setenv("COMPANION_SEED", "4")
-    assert profiles.resolve() == profiles.Config("full", 4)      # read once, from the environment
-    config = profiles.resolve("ci")
+    assert profiles.Config.from_env() == profiles.Config("full", 4)   # read once, from the environment
+    config = profiles.Config.from_env("ci")
     monkeypatch.setenv("COMPANION_SEED", "5")
-    assert profiles.resolve(config) is config                    # a resolved config is passed on as it is
-    with pytest.raises(ValueError, match="contradicts"):
-        profiles.resolve(config, seed=7)
+    assert config.seed == 4                                        # built once: the environment is not read again
+    assert profiles.Config.from_env("ci", seed=7).seed == 7          # an argument wins over the environment
 
 
 def test_bad_profile_is_named(monkeypatch):
@@ -25,7 +24,7 @@ def test_bad_profile_is_named(monkeypatch):
     with pytest.raises(ValueError, match="'huge'"):
         profiles.current()
     with pytest.raises(ValueError, match="full"):
-        profiles.resolve("ci").budget({"ci": 1})
+        profiles.Config("ci").budget({"ci": 1})
     with pytest.raises(ValueError, match="'huge'"):
         profiles.Config("huge")
     with pytest.raises(ValueError, match="1000"):
@@ -136,17 +135,30 @@ def test_cache_records_compute_time_measured_elsewhere(cache):
 
 
 def test_jobs_default_and_bad_values(monkeypatch):
-    from companion.pipeline import profiles
-
     monkeypatch.delenv(profiles.JOBS_VAR, raising=False)
-    assert 1 <= profiles.jobs() <= 2 and profiles.jobs(3) == 3
+    assert profiles.Config.from_env("ci").jobs == profiles.cores()   # an entry point: every core
+    assert profiles.Config("ci").jobs == 1                            # built by hand: serial
+    assert profiles.Config.from_env("ci", jobs=3).jobs == 3
     monkeypatch.setenv(profiles.JOBS_VAR, "4")
-    assert profiles.jobs() == 4
+    assert profiles.Config.from_env("ci").jobs == 4
     monkeypatch.setenv(profiles.JOBS_VAR, "many")
     with pytest.raises(ValueError, match="COMPANION_JOBS='many'"):
-        profiles.jobs()
+        profiles.Config.from_env("ci")
     with pytest.raises(ValueError, match="jobs=0"):
-        profiles.jobs(0)
+        profiles.Config("ci", jobs=0)
+    with pytest.raises(ValueError, match="progress='yes'"):
+        profiles.Config("ci", progress="yes")
+    with pytest.raises(ValueError, match="draws='sometimes'"):
+        profiles.Config("ci", draws="sometimes")
+
+
+def test_how_to_run_is_not_part_of_what_is_run():
+    """Two configs that differ only in how they run (processes, bars, scheduler) are equal:
+    they give the same results; the profile and the pipeline seed make the difference."""
+    a, b = profiles.Config("ci"), profiles.Config("ci", jobs=2, progress=True, scheduler="tcp://x:1")
+    assert a == b and hash(a) == hash(b)
+    assert a != profiles.Config("ci", seed=1) and a != profiles.Config("full")
+    assert a.replace(seed=2) == profiles.Config("ci", 2) and a.replace(jobs=2).jobs == 2
 
 
 def test_build_time_excludes_upstream_builds(cache):
@@ -175,48 +187,48 @@ def test_progress_switch(monkeypatch):
     assert show_progress(True) is True        # an explicit flag wins
 
 
-ENTRY_POINTS = ("companion.racing.results.run_experiment", "companion.studies.search.finetune_search")
-"""what chapters call to run the racing experiment: they resolve the switch"""
+def test_no_function_takes_a_config_or_a_string_and_no_stage_reads_the_switches():
+    """One Config, built at the entry point: no signature in the package takes ``Config |
+    str | None``, and the environment variables of the switches are read only where the
+    Config is built (``profiles``) and by the entry points."""
+    import re
+
+    src = artifacts.REPO / "src" / "companion"
+    mixed, reads = [], []
+    # where the environment may be read: the Config's builder and the progress switch it
+    # reads, the process set-up (the numerics pins), the command line, the chapter runner;
+    # and the cache's root (COMPANION_CACHE), which is not a Config field
+    allowed = {"pipeline/profiles.py", "pipeline/display.py", "pipeline/numerics.py", "pipeline/artifacts.py",
+               "book/cli.py", "book/chapters.py", "book/browser.py"}
+    for path in sorted(src.rglob("*.py")):
+        text = path.read_text()
+        if re.search(r"Config \| str", text):
+            mixed.append(path.name)
+        rel = str(path.relative_to(src))
+        if ("os.environ" in text or "getenv" in text) and rel not in allowed:
+            reads.append(rel)
+    assert mixed == [] and reads == []
 
 
-def test_entry_points_follow_the_switch(monkeypatch):
-    import importlib
-    import inspect
-
-    for path in ENTRY_POINTS:
-        module, name = path.rsplit(".", 1)
-        fn = getattr(importlib.import_module(module), name)
-        assert inspect.signature(fn).parameters["progress"].default is None, path
-        assert "show_progress(progress)" in inspect.getsource(fn), path
-
-
-def test_no_stage_draws_bars_by_default_below_the_entry_points():
-    """The cached stages keep a fixed default; those that default to True are reached
-    from the chapters only through an entry point (or with progress passed)."""
-    import inspect
-
-    from companion.racing import oracle, transfer
-
-    for fn in (oracle.load_oracle, transfer.run_trials):
-        assert inspect.signature(fn).parameters["progress"].default is True
+def test_every_chapter_builds_its_config_in_one_visible_line():
     for chapter in sorted((artifacts.REPO / "notebooks").glob("*.md")) + [artifacts.REPO / "book" / "intro.md"]:
         text = chapter.read_text()
-        assert "transfer.run_trials(" not in text, chapter.name
-        for call in ("oracle.load_oracle(",):
-            for line in text.splitlines():
-                if call in line and "progress" not in line and "def " not in line and "`" not in line:
-                    raise AssertionError(f"{chapter.name}: {line.strip()} draws bars when it builds")
+        if "companion" not in text:
+            continue
+        built = [line for line in text.splitlines() if "Config.from_env(" in line and "`" not in line]
+        assert len(built) == 1 and built[0].startswith("CONFIG = "), (chapter.name, built)
+        assert "profiles.resolve" not in text and "show_progress" not in text, chapter.name
 
 
 def test_pipeline_seed_moves_every_seeded_budget(monkeypatch):
     from companion.racing import basis, experts, oracle, transfer
 
     monkeypatch.delenv(profiles.SEED_VAR, raising=False)
-    book = profiles.resolve("ci")
+    book = profiles.Config.from_env("ci")
     base = (book.budget(experts.BUDGETS).seed, book.budget(basis.BUDGETS).seed)
     assert base == (experts.BUDGETS["ci"].seed, basis.BUDGETS["ci"].seed)   # s = 0: the book's seeds
     monkeypatch.setenv(profiles.SEED_VAR, "3")
-    s3 = profiles.resolve("ci")
+    s3 = profiles.Config.from_env("ci")
     moved = (s3.budget(experts.BUDGETS).seed, s3.budget(basis.BUDGETS).seed)
     assert moved == tuple(b + 3 * profiles.SEED_STRIDE for b in base)
     assert s3.budget(oracle.BUDGETS) == oracle.BUDGETS["ci"]    # no seed field: unchanged

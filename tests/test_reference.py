@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from companion.studies import errata
-from companion.book import reference, tables
+from companion.book import reference
+from companion.book.tables import transfer as transfer_tables
 from companion.pipeline import profiles
 from companion.racing import replay
 from companion.bandit.model import example1
@@ -148,7 +149,7 @@ def test_a_long_replay_starts_with_the_headline_runs():
 
 def test_transfer_frame_marks_censored_counts():
     res = synthetic_result()
-    frame = tables.transfer_frame(res.table(), res.episodes + 10)
+    frame = transfer_tables.transfer_frame(res.table(), res.episodes + 10)
     assert list(frame.index) == ["Algorithm 1", "UCB without bounds", "direct imitation"]
     assert frame.loc["direct imitation", "episodes to the best basis policy's level"].startswith("never")
 
@@ -165,21 +166,21 @@ def test_a_kind_of_cpu_is_checked_against_its_own_reference(tmp_path, monkeypatc
     intel = {"cpu_vendor": "GenuineIntel", "cpu_isa": "avx512"}
     amd = {"cpu_vendor": "AuthenticAMD", "cpu_isa": "avx2"}
     monkeypatch.setattr(reference, "FOLDER", tmp_path)
-    assert reference.path("ci", amd).name == "reference-ci-AuthenticAMD-avx2.json"
-    assert reference.current("ci") is None and reference.latest("ci") is None
+    assert reference.path(profiles.Config("ci"), amd).name == "reference-ci-AuthenticAMD-avx2.json"
+    assert reference.current(profiles.Config("ci")) is None and reference.latest(profiles.Config("ci")) is None
     for fp, date in ((intel, "2026-12-01 10:00:00"), (amd, "2026-12-20 10:00:00")):
-        reference.path("ci", fp).write_text(json.dumps({"provenance": {"date": date}}))
-    reference.path("full", intel).write_text("{}")
-    assert reference.paths("ci") == [reference.path("ci", amd), reference.path("ci", intel)]
+        reference.path(profiles.Config("ci"), fp).write_text(json.dumps({"provenance": {"date": date}}))
+    reference.path(profiles.Config("full"), intel).write_text("{}")
+    assert reference.paths(profiles.Config("ci")) == [reference.path(profiles.Config("ci"), amd), reference.path(profiles.Config("ci"), intel)]
     machine = draws.machine
     for here, expected in ((intel, intel), (amd, amd), ({"cpu_vendor": "Other", "cpu_isa": "x"}, amd)):
         monkeypatch.setattr(draws, "machine", lambda fp=None, here=here: machine(here if fp is None else fp))
-        assert reference.current("ci") == reference.path("ci", expected)   # its own, else the newest
-    assert reference.latest("ci") == reference.path("ci", amd)
+        assert reference.current(profiles.Config("ci")) == reference.path(profiles.Config("ci"), expected)   # its own, else the newest
+    assert reference.latest(profiles.Config("ci")) == reference.path(profiles.Config("ci"), amd)
 
 
 def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
-    ref = json.loads(reference.latest("full").read_text())
+    ref = json.loads(reference.latest(profiles.Config("full")).read_text())
     name = next(iter(ref["claims"]))
     ref["claims"][name]["verdict"] = "refuted" if ref["claims"][name]["verdict"] != "refuted" else "holds"
     (tmp_path / "ref.json").write_text(json.dumps(ref))

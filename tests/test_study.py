@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from companion.book import cli
+from companion.pipeline import profiles
 from companion.studies import intersect, study, studymap
 from companion.bounds import intersect_bounds
 from companion.studies.study import Cell, StudyBudget, simulate
@@ -158,7 +159,7 @@ def test_ratio_interval_contains_estimate():
 @pytest.fixture(scope="module")
 def tiny_map(monkeypatch_module):
     monkeypatch_module.setitem(study.BUDGETS, "ci", TINY)
-    return studymap.bandit_map("ci")
+    return studymap.bandit_map(profiles.Config("ci"))
 
 
 @pytest.fixture(scope="module")
@@ -197,8 +198,8 @@ def test_tie_scale_rows_are_read_from_the_map_and_equal_the_computed_ones(tiny_m
     computed = study.grid_tie_scale(TINY, orders=study.ORDERS, scales=scales)
     with monkeypatch.context() as mp:   # the map holds them: nothing may be run again
         mp.setattr(studymap, "grid_tie_scale", lambda *a, **k: pytest.fail("rows recomputed"))
-        from_map = studymap.tie_scale_rows(TINY, scales)
-        ties = studymap.tie_rules(TINY, 144.0)
+        from_map = studymap.tie_scale_rows(profiles.Config("ci"), TINY, scales)
+        ties = studymap.tie_rules(profiles.Config("ci"), TINY, 144.0)
     assert from_map == computed
     grid_only = ("panel", "cap_matters")   # what a grid adds to run_cell's row
     assert {t: {k: v for k, v in ties[t].items() if k not in grid_only} for t in study.TIE_RULES} == \
@@ -206,7 +207,7 @@ def test_tie_scale_rows_are_read_from_the_map_and_equal_the_computed_ones(tiny_m
     assert ties["plain UCB"] == study.tie_rules(TINY)["plain UCB"]
     # another budget is not the map's: computed
     other = StudyBudget(seeds=3, horizon=50, records=100, n_records=(20,), boot=20)
-    assert studymap.tie_scale_rows(other, (1.0,), orders=("best=1",)) == \
+    assert studymap.tie_scale_rows(profiles.Config("ci"), other, (1.0,), orders=("best=1",)) == \
         study.grid_tie_scale(other, scales=(1.0,))
 
 

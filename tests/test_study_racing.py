@@ -15,14 +15,14 @@ import pytest
 from companion.racing import basis, drivers, experts, env as racing
 from companion import stats
 from companion.racing import ceiling
-from companion.book import tables
+from companion.book.tables import study as study_tables
 from companion.studies import headroom, racemap, readout, studymap
 from companion.pipeline import profiles
 from companion.book.plotting import headroom as fig
 from companion.racing.rollout import evaluate
 from standins import stand_in_setup
 
-EB, BB = profiles.resolve("ci").budget(experts.BUDGETS), profiles.resolve("ci").budget(basis.BUDGETS)
+EB, BB = profiles.Config("ci").budget(experts.BUDGETS), profiles.Config("ci").budget(basis.BUDGETS)
 
 
 # ---------------------------------------------------------------- keys
@@ -78,7 +78,7 @@ def test_replay_summary_on_stand_in_arms():
 
 def test_online_pipeline_on_stand_ins(empty_cache):
     setup = stand_in_setup(episodes=8, eval_every=4, p_context=(0.5, 0.5))
-    out = racemap.online(setup, pool_per_context=3, trials=2, jobs=1)
+    out = racemap.online(setup, pool_per_context=3, trials=2, config=profiles.Config("ci"))
     assert out["trials"] == 2 and out["share_diff"].shape == (2,)
     assert set(out["final"]) == set(setup.methods)
     assert len(list(empty_cache.glob("transfer-trial-*"))) == 2   # cached one per trial
@@ -104,7 +104,7 @@ def test_the_racing_map_sets_each_replay_beside_its_table(monkeypatch):
     monkeypatch.setattr(racemap, "table_at", lambda p, config: {**table, "h": p})
     monkeypatch.setattr(racemap, "replay_at", lambda p, config: {**diffs[p], "trials": 12, "episodes": 60,
                                                                   "best_arm": 1})
-    cells = racemap.racing_map("ci", p_grid=(0.5, 0.7))
+    cells = racemap.racing_map(profiles.Config("ci"), p_grid=(0.5, 0.7))
     assert [(c["p_context"], c["measure"]) for c in cells] == [(p, m) for p in (0.5, 0.7) for m in racemap.MEASURES]
     for c in cells:
         key = racemap.MEASURES[c["measure"]][0]
@@ -176,7 +176,7 @@ def test_bad_driver_settings_are_named():
     with pytest.raises(ValueError, match="driver='fast'"):
         ceiling.make_driver("fast", {})
     with pytest.raises(ValueError, match="which="):
-        ceiling.ppo_reference("bogus")
+        ceiling.ppo_reference("bogus", profiles.Config("ci"))
     with pytest.raises(ValueError, match="n_per_context"):
         ceiling.driver_returns(drivers.curve_driver, 0, 0)
 
@@ -240,12 +240,12 @@ def test_the_long_curves_read_and_drawn():
     assert rows["best"]["peak"] == (pytest.approx(0.345), 300.0) and rows["best"]["runs"] == 2
     from companion.studies import search
 
-    said = tables.long_sentences(_long(), rows, 100, {"line 6": search.SCHEMES["sb3-rollouts"],
-                                                    "best": search.SCHEMES["ppo-replay+anchor"]})
+    said = study_tables.long_sentences(_long(), rows, 100, {"line 6": search.SCHEMES["sb3-rollouts"],
+                                                          "best": search.SCHEMES["ppo-replay+anchor"]})
     assert "*line 6* does not reach it within 300 episodes" in said["reach"]
     assert "*best* reaches it at episode 200, 2.0 times" in said["reach"]
     assert "the scheme decides" in said["why"] and "a pull of 0.1 towards the clone" in said["why"]
-    frame = tables.long_frame(rows)
+    frame = study_tables.long_frame(rows)
     assert frame.loc["line 6", "episodes to halfway"] == "not within 300"
     assert frame.loc["best", "episodes to halfway"] == "200"
     _, ax = plt.subplots()
@@ -297,7 +297,7 @@ def test_online_runs_beside_the_frozen_replay():
     assert both.loc[0.5, "same sign"] and not both.loc[0.9, "same sign"]
     assert both.loc[0.5, "contains"] and not both.loc[0.9, "contains"]
     assert both.loc[0.5, "online"][0] == pytest.approx(-0.15) and both.loc[0.9, "trials"] == 3
-    shown = tables.online_frame(both)
+    shown = study_tables.online_frame(both)
     assert shown.loc[0.5, "same sign"] == "yes" and shown.loc[0.9, "same sign"] == "no"
 
 
@@ -312,7 +312,7 @@ def test_the_fastest_curve_to_halfway():
     half = readout.halfways(curves | {"continued": [(30, 0.7), (90, 0.8)]}, 0.0, 1.0, 10.0)
     assert half["continued"]["at_start"] and not half["fast"]["at_start"]
     assert readout.fastest(half)[0] == "fast"
-    shown = tables.halfway_frame(half)
+    shown = study_tables.halfway_frame(half)
     assert shown.loc["continued", "PPO steps to reach it"] == "above it from its start (30)"
     assert shown.loc["continued", "episodes to reach it"] == "-"
     m, lo, hi = readout.gap_closed(np.array([0.4, 0.5, 0.6]), 0.0, 1.0)

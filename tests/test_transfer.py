@@ -14,7 +14,9 @@ import pytest
 import torch
 
 from companion.racing import replay, results, transfer
-from companion.book import tables
+from companion.pipeline import profiles
+from companion.book.formatting import interval
+from companion.book.tables import transfer as transfer_tables
 from companion.racing.finetune import Finetune, OnlineLearner, make_model
 from companion.racing.rollout import Evaluator, sample
 from companion.ucb import CausalUCB
@@ -147,12 +149,12 @@ def test_trial_is_reproducible_and_methods_share_contexts():
 
 def test_trials_are_cached_and_parallel_matches_serial(empty_cache):
     setup = stand_in_setup(episodes=10, eval_every=5)
-    serial = transfer.run_trials(setup, 2, jobs=1, progress=False)
+    serial = transfer.run_trials(setup, 2, profiles.Config("ci"))
     assert len(list(empty_cache.glob(f"{transfer.STAGE}-*"))) == 2
     for folder in empty_cache.glob(f"{transfer.STAGE}-*"):   # a damaged trial is rebuilt
         (folder / "trial.npz").write_bytes(b"junk")
         break
-    again = transfer.run_trials(setup, 2, jobs=2, progress=False)
+    again = transfer.run_trials(setup, 2, profiles.Config("ci", jobs=2))
     for s, p in zip(serial, again):
         assert np.array_equal(s["causal_ucb"]["returns"], p["causal_ucb"]["returns"])
 
@@ -163,7 +165,7 @@ def test_dask_local_cluster_matches_serial(empty_cache):
     expected = transfer.run_trial(setup, 0)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=None) as cluster:
-        got = transfer.run_trials(setup, 2, scheduler=cluster.scheduler_address, progress=False)
+        got = transfer.run_trials(setup, 2, profiles.Config("ci", scheduler=cluster.scheduler_address))
     assert np.array_equal(got[0]["ucb"]["returns"], expected["ucb"]["returns"])
     assert len(list(empty_cache.glob(f"{transfer.STAGE}-*"))) == 2
 
@@ -173,7 +175,7 @@ def test_bad_inputs_are_named():
     with pytest.raises(ValueError, match="method='nope'"):
         transfer.method_arms(setup, "nope", stand_in_env(), 0)
     with pytest.raises(ValueError, match="jobs=0"):
-        transfer.run_trials(setup, 1, jobs=0)
+        transfer.run_trials(setup, 1, profiles.Config("ci", jobs=0))
 
 
 def test_smooth_settle_and_ci():
@@ -277,9 +279,9 @@ def test_closure_is_undefined_when_the_oracle_is_no_better():
 
 def test_transfer_frame_keeps_every_statistic():
     table = synthetic_result().table()
-    c = tables.transfer_frame(table)
+    c = transfer_tables.transfer_frame(table)
     stats = [col for col in table.columns if not col.endswith((" lo", " hi"))]
     assert len(c.columns) == len(stats) and "spread across trials" in c.columns
     m, lo, hi = table.loc["ucb", ["final return", "final return lo", "final return hi"]]
-    assert c.loc["UCB without bounds", "final value"] == tables.interval(m, lo, hi)
+    assert c.loc["UCB without bounds", "final value"] == interval(m, lo, hi)
     assert c.loc["direct imitation", "share of episodes on a worse arm"] == ""

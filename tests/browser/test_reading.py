@@ -16,7 +16,7 @@ page:
 - no sentence shows a budget's or a constant's code name (```n_eval_episodes```,
   ```budget.sensitivity_trials```, ```results.FOUND_TOL```) where its value belongs;
 - no table cell shows a float's noise (0.0000982: a number opening with four zeros,
-  which :func:`companion.book.tables.figures` writes 9.82 × 10⁻⁵).
+  which :func:`companion.book.formatting.figures` writes 9.82 × 10⁻⁵).
 
 Pages outside the change that brought this test, known to fail at its base, are marked in
 ``KNOWN`` (non-strict: fixing them makes them pass).
@@ -95,7 +95,7 @@ def shown(driver):
 
 NUMBER = r"[-−]?\d[\d.,]*(?:\s×\s10[⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)?"
 UNBROKEN = rf"\[{NUMBER},\s{NUMBER}\]|[<>≤≥]\s{NUMBER}"
-"""the same pieces that companion.book.tables.unbroken keeps whole"""
+"""the same pieces that companion.book.formatting.unbroken keeps whole"""
 
 BROKEN_JS = r"""
 const re = new RegExp(arguments[0], 'gu');
@@ -240,7 +240,7 @@ NOISE = re.compile(r"(?<![\d.])-?0\.0000\d+")
 @pytest.mark.parametrize("page", pages("float noise"))
 def test_no_float_noise_in_tables(shown, page: Path):
     bad = sorted({m.group(0) for c in shown(page)["cells"] for m in NOISE.finditer(c)})
-    assert not bad, f"{page.name}: numbers with four leading zeros (tables.figures writes them 9.8 × 10⁻⁵): {bad}"
+    assert not bad, f"{page.name}: numbers with four leading zeros (formatting.figures writes them 9.8 × 10⁻⁵): {bad}"
 
 
 # ---- every figure is numbered --------------------------------------------------------------------

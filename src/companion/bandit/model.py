@@ -44,9 +44,9 @@ BUDGETS = {"ci": BanditBudget(records=2_000, interventions=2_000, random_models=
                                 seeds=100, horizon=10_000)}
 
 
-def budget(config: profiles.Config | str | None = None) -> BanditBudget:
-    """The bandit budgets for ``config`` (default: the profile in force)."""
-    return profiles.resolve(config).budget(BUDGETS)
+def budget(config: profiles.Config) -> BanditBudget:
+    """The bandit budgets for ``config``."""
+    return config.budget(BUDGETS)
 
 
 def _prob(name: str, x: np.ndarray, axis: int = -1) -> None:

@@ -14,7 +14,8 @@ the cache with the same code is skipped. The last chapter of the table of conten
 reproduction chapter, which tabulates the others' execution times and the stages'
 costs) runs after all others, and ``--all-but-last`` leaves it out, for a second call
 once every stage is built. A chapter that fails stops the script with its traceback and
-exit code 1.
+exit code 1. It prints one line a chapter, with its seconds; the kernels run over IPC
+(:func:`over_ipc`), so ipykernel has no transport warning to add to them.
 
     python -m companion.book.chapters --cache _build/.jupyter_cache --jobs 2
 """
@@ -23,15 +24,52 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
 import sys
+import tempfile
 import time
+import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import Any
 
 import yaml
+from jupyter_client.manager import AsyncKernelManager, KernelManager
+
+from companion.pipeline import session
 
 ROOT = Path(__file__).resolve().parents[3]
 """the repository root (this file is src/companion/book/chapters.py in it)"""
+
+
+def over_ipc(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """A kernel manager's arguments with its kernel talking over local sockets (IPC), not TCP.
+
+    ipykernel (7.3 and later) warns at every start over TCP without CurveZMQ keys
+    ("Kernel is running over TCP without encryption"), and ``make book`` printed it once a
+    chapter. The kernel and this process share the machine, so sockets in the file system
+    need no keys. Their path must be absolute (jupyter_client's default, ``kernel-ipc``, is
+    resolved against each side's own working folder, and the kernel runs in the chapter's)
+    and unique to the kernel (two kernels with one path would take each other's sockets).
+    An explicit ``transport`` or ``ip`` wins."""
+    kwargs.setdefault("transport", "ipc")
+    kwargs.setdefault("ip", os.path.join(tempfile.gettempdir(), f"companion-kernel-{uuid.uuid4().hex[:12]}"))
+    return kwargs
+
+
+class IpcKernelManager(KernelManager):
+    """jupyter_client's kernel manager, its kernel over IPC (:func:`over_ipc`): nbval's."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**over_ipc(kwargs))
+
+
+class AsyncIpcKernelManager(AsyncKernelManager):
+    """jupyter_client's asynchronous kernel manager, its kernel over IPC (:func:`over_ipc`):
+    nbclient's, so jupyter-cache's."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**over_ipc(kwargs))
 
 
 def toc_order(toc: Path = ROOT / "_toc.yml") -> list[Path]:
@@ -62,7 +100,8 @@ def run_one(path: str, cache_path: str, timeout: int) -> tuple[str, float, str |
 
     p = Path(path)
     nb = read_chapter(p)
-    result = single_nb_execution(nb, cwd=str(p.parent), allow_errors=False, timeout=timeout, meta_override=True)
+    result = single_nb_execution(nb, cwd=str(p.parent), allow_errors=False, timeout=timeout, meta_override=True,
+                                 kernel_manager_class=AsyncIpcKernelManager)
     if result.err is not None:
         return p.name, result.time, result.exc_string
     get_cache(cache_path).cache_notebook_bundle(
@@ -79,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--all-but-last", action="store_true",
                     help="leave out the last chapter (the reproduction chapter) for a later call")
     args = ap.parse_args(argv)
+    session.start()   # the kernels (and their workers) inherit the floating-point pins
     from jupyter_cache import get_cache
 
     cache = get_cache(args.cache)

@@ -1,8 +1,8 @@
 """The claims as the book prints them: a table, Markdown sentences, a p-value's wording.
 
 Presentation of :mod:`companion.stats`' results only: the numbers go through
-:func:`companion.book.tables.figures`, the book's one formatter, so rewording a verdict's
-sentence rebuilds no cached stage.
+:func:`companion.book.formatting.figures`, the book's one formatter, so rewording a
+verdict's sentence rebuilds no cached stage.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 
 import pandas as pd
 
-from companion.book.tables import figures, wrapped
+from companion.book.formatting import figures, wrapped
 from companion.stats import Claim, adjusted
 
 MISSING = "—"
@@ -97,7 +97,7 @@ def label(name: str, claims: Sequence[Claim]) -> str:
 
 def list_tables(lists: Mapping[str, Sequence[Claim]], compact: bool = False) -> list[tuple[str, object]]:
     """Each list as ``(heading, table)``, the table every cell's full text, wrapped
-    (:func:`companion.book.tables.wrapped`); a list that quotes the paper gets the
+    (:func:`companion.book.formatting.wrapped`); a list that quotes the paper gets the
     column of its words. Each table keeps the words, the effect, its interval, the verdict,
     the Holm p and the trials for 80% power (the statistic and the trial count, the same
     for every claim, are said in the text: seven columns do not fit the book's column);

@@ -27,9 +27,8 @@ from companion.racing import basis, experts, oracle, results, table2
 from companion.book import claims as claims_report
 from companion.racing import ceiling
 from companion.studies import draws, racemap, search, studymap
-from companion.pipeline import profiles
+from companion.pipeline import profiles, session
 from companion.book import reference
-from companion.pipeline.display import show_progress
 from companion.book.plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
 
 
@@ -44,7 +43,7 @@ def _write_json(args, doc) -> None:
 
 
 def cmd_experts(args) -> int:
-    bundle = experts.expert_bundle(args.config, jobs=args.jobs, progress=show_progress())
+    bundle = experts.expert_bundle(args.config)
     for u, rep in bundle.report.items():
         print(f"expert U={u}: finish rate {rep['finish_rate']:.1%} over {rep['episodes']} episodes, "
               f"mean V = {rep['mean_return']:.3f}")
@@ -53,7 +52,7 @@ def cmd_experts(args) -> int:
 
 
 def cmd_dataset(args) -> int:
-    data = experts.load_dataset(args.config, jobs=args.jobs, progress=show_progress())
+    data = experts.load_dataset(args.config)
     print(f"{len(data)} expert episodes, mean length {data.lengths.mean():.1f}, "
           f"mean V = {data.returns.mean():.3f} (min {data.returns.min():.3f}, max {data.returns.max():.3f})")
     _write_json(args, {"n_episodes": len(data), "returns": data.returns.tolist()})
@@ -61,7 +60,7 @@ def cmd_dataset(args) -> int:
 
 
 def cmd_basis(args) -> int:
-    b = basis.load_basis(args.config, progress=show_progress())
+    b = basis.load_basis(args.config)
     print(f"K = {b.k} basis policies; cluster sizes {np.bincount(b.labels).tolist()}")
     for name, (test, train) in b.accuracy.items():
         (r0, f0), (r1, f1) = b.track_returns[name]
@@ -72,7 +71,7 @@ def cmd_basis(args) -> int:
 
 
 def cmd_table2(args) -> int:
-    t = table2.table2(args.config, progress=show_progress())
+    t = table2.table2(args.config)
     print("arm   P(mu_k)  E[V|mu_k]  E[V|do(mu_k)]     E[V|do(expert)]   l_k     h_k (eq. 4)  h_k (eq. 3)")
     for k in range(len(t.p)):
         print(f"mu_{k}  {t.p[k]:7.3f}  {t.empirical_mean[k]:9.3f}  {t.true_value[k]:7.3f} +- {t.true_value_se[k]:.3f}"
@@ -84,7 +83,7 @@ def cmd_table2(args) -> int:
 
 
 def cmd_oracle(args) -> int:
-    _, value = oracle.load_oracle(args.config, jobs=args.jobs)
+    _, value = oracle.load_oracle(args.config)
     budget = args.config.budget(oracle.BUDGETS)
     print(oracle.oracle_candidates(args.config).drop(columns="curve").round(3))
     print(f"oracle: the better context-unaware PPO candidate, {budget.steps} steps each, mixed value {value:.3f}")
@@ -93,7 +92,7 @@ def cmd_oracle(args) -> int:
 
 
 def cmd_transfer(args) -> int:
-    result = results.run_experiment(args.config, jobs=args.jobs, scheduler=args.scheduler)
+    result = results.run_experiment(args.config)
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.precision", 3):
         print(result.table())
         print(claims_report.lists_frame(result.claim_lists()))
@@ -118,7 +117,7 @@ def cmd_study(args) -> int:
 
 
 def cmd_draws(args) -> int:
-    summaries = draws.draws(args.config, seeds=args.seeds, scheduler=args.scheduler, progress=show_progress())
+    summaries = draws.draws(args.config, seeds=args.seeds)
     pooled = draws.pooled(summaries)
     for s in summaries:
         e = s["experts"]
@@ -145,17 +144,24 @@ the background it outlasted the experts' idle core and slowed the dataset and ba
 that followed (measured: dataset 18 s against 5, basis 58 s against 33)."""
 
 
+def stage_line(name: str, seconds: float, where: str = "") -> str:
+    """``all``'s one line for a stage: its name and the seconds it took (0.0: it was cached),
+    and where it ran if not in the order of the others."""
+    return f"all: {name:28s} {seconds:7.1f} s" + (f" ({where})" if where else "")
+
+
 def _lowered(fn: Callable, config: profiles.Config) -> None:
     os.nice(BACKGROUND_NICE)
     # one process: a background stage fills one idle core (its results do not depend on
     # the number of processes), and starts no worker pool from inside a child process
-    os.environ[profiles.JOBS_VAR] = "1"
-    fn(config)
+    start = time.perf_counter()
+    fn(config.replace(jobs=1))
+    print(stage_line(fn.__qualname__, time.perf_counter() - start, "in the background"), flush=True)
 
 
-def _start_background(config: profiles.Config, jobs: int | None) -> list:
+def _start_background(config: profiles.Config) -> list:
     """:data:`BACKGROUND`'s stages, each in a child process (none with one job)."""
-    if profiles.jobs(jobs) < 2:
+    if config.jobs < 2:
         return []
     ctx = multiprocessing.get_context("spawn")   # a fresh interpreter: no forked torch state
     procs = [ctx.Process(target=_lowered, args=(fn, config), name=fn.__qualname__, daemon=True)
@@ -169,32 +175,30 @@ def cmd_all(args) -> int:
     """Every cached stage the chapters load, in the order they need them, with the seconds
     each took (0 when it was cached): what ``make book`` builds before the chapters run.
     The stages of :data:`BACKGROUND` start at once beside the others."""
-    p, progress = args.config, show_progress()
-    background = _start_background(p, args.jobs)
-    steps = [("experts", lambda: experts.expert_bundle(p, jobs=args.jobs, progress=progress)),
+    p = args.config
+    background = _start_background(p)
+    steps = [("experts", lambda: experts.expert_bundle(p)),
              ("dataset", lambda: experts.load_dataset(p)),
-             ("basis", lambda: basis.load_basis(p, progress=progress)),
-             ("table2", lambda: table2.table2(p, progress=progress)),
-             ("oracle", lambda: oracle.load_oracle(p, progress, args.jobs)),
-             ("headroom", lambda: ceiling.references(p, progress=progress)),
-             ("search", lambda: search.finetune_search(p, jobs=args.jobs, progress=progress)),
-             ("line 6, long curves", lambda: search.long_curves(p, jobs=args.jobs, progress=progress)),
+             ("basis", lambda: basis.load_basis(p)),
+             ("table2", lambda: table2.table2(p)),
+             ("oracle", lambda: oracle.load_oracle(p)),
+             ("headroom", lambda: ceiling.references(p)),
+             ("search", lambda: search.finetune_search(p)),
+             ("line 6, long curves", lambda: search.long_curves(p)),
              # the trials are the stage; the sensitivity replay (about 13 s at full) is cached
              # nowhere and computed by the chapter that shows it (chapter 07): not here too
-             ("transfer", lambda: results.run_experiment(p, jobs=args.jobs, progress=progress,
-                                                         sensitivity_study=False)),
+             ("transfer", lambda: results.run_experiment(p, sensitivity_study=False)),
              ("bandit map", lambda: studymap.bandit_map(p)),
              ("racing map", lambda: racemap.racing_map(p)),
-             *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p, jobs=args.jobs, progress=progress))
-               for q in racemap.ONLINE_P],
-             *[(f"draw at pipeline seed {s}", lambda s=s: draws.draw(profiles.Config(p.profile, s), progress))
+             *[(f"online at P(U=0)={q:g}", lambda q=q: racemap.online_at(q, p)) for q in racemap.ONLINE_P],
+             *[(f"draw at pipeline seed {s}", lambda s=s: draws.draw(p.replace(seed=s)))
                for s in p.budget(draws.BUDGETS).seeds if p.budget(draws.BUDGETS).live and s != p.seed]]
     total, seconds = time.perf_counter(), {}
     for name, run in steps:
         start = time.perf_counter()
         run()
         seconds[name] = round(time.perf_counter() - start, 1)
-        print(f"all: {name:28s} {seconds[name]:7.1f} s", flush=True)
+        print(stage_line(name, seconds[name]), flush=True)
     for proc in background:
         proc.join()
         if proc.exitcode != 0:
@@ -223,9 +227,21 @@ def cmd_check(args) -> int:
             else:
                 print("if the change is deliberate: make draws (it writes the draws file), "
                       "and commit the file")
+    stale = reference.stale(args.config)
+    for line in stale:   # one line a file; make book turns exit 3 into its closing line
+        print(f"stale results file: {line}")
     _write_json(args, {"ok": ok, "mode": diff.attrs.get("mode", "exact"),
-                       "moved": bad.reset_index().to_dict(orient="records")})
-    return 0 if ok else 1
+                       "moved": bad.reset_index().to_dict(orient="records"), "stale": stale})
+    if not ok and any(line.startswith(Path(target).name + " ") for line in stale):
+        print(f"the results moved, and {Path(target).name} was made by other code: a stale reference, "
+              "not a failed check")
+        return STALE
+    return 1 if not ok else STALE if stale else 0
+
+
+STALE = 3
+"""``check``'s exit code when the results are within tolerance but a results file was made
+by other code (or cannot be read): ``make book`` still succeeds and names the file"""
 
 
 def cmd_readme(args) -> int:
@@ -237,7 +253,7 @@ def cmd_readme(args) -> int:
               "run python -m companion readme")
         return 0 if current else 1
     print("README.md's claims " + ("were already current" if current else
-                                   f"rewritten from {reference.latest('full')}"))
+                                   f"rewritten from {reference.latest(profiles.Config('full'))}"))
     return 0
 
 
@@ -287,11 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _check(args) -> None:
     """User errors found before any work starts."""
     try:
-        args.config = profiles.resolve(args.profile, args.seed)   # resolved once, passed to every stage
+        # resolved once, passed to every stage (worker processes receive it with their work)
+        args.config = profiles.Config.from_env(args.profile, args.seed, args.jobs, scheduler=args.scheduler)
         args.profile = args.config.profile
-        profiles.jobs(args.jobs)
-        if args.seed is not None:   # through the environment, so worker processes see it too
-            os.environ[profiles.SEED_VAR] = str(args.seed)
     except ValueError as err:
         raise UserError(str(err)) from None
     refused = reference.update_refused(args.config.seed) if args.stage == "check" and args.update else None
@@ -317,6 +331,7 @@ def _check_scheduler(address: str, timeout: float = 5.0) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run one stage; see the module docstring for the exit codes."""
+    session.start()   # python -m companion did it before NumPy loaded; a direct call does it here
     args = build_parser().parse_args(argv)
     run, _ = STAGES[args.stage]
     try:

@@ -12,13 +12,15 @@ in the same commit, so the git history of those files is the history of the comp
 results. A build is checked against its own kind's file when there is one, else against
 the newest of another kind's.
 
-Two modes, chosen by the numerics fingerprint (:func:`companion.pipeline.numerics.fingerprint`:
-the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
+Two modes, chosen by the numerics identity (:func:`companion.pipeline.numerics.identity`:
+the kernels PyTorch, MKL and OpenBLAS run and the library versions, not raw CPU flags):
 
-- *exact*, when the fresh build's fingerprint is the reference's (a machine of a kind
+- *exact*, when the fresh build's identity is the reference's (a machine of a kind
   that has its own reference file). The pipeline is then
-  bit-identical (seeded, one torch thread per process), so every number must be equal
-  and any difference is a change of code.
+  deterministic (seeded, one torch thread per process), so every number must be the
+  same, to nine significant digits (:func:`companion.pipeline.numerics.same_number`: NumPy's
+  own SIMD loops may still differ in the last digit or two), and any difference is a
+  change of code. The draws chapter decides "the same draw" by the same rule.
 - *another draw*, when it differs. A machine that runs other kernels trains other
   experts (measured: an AMD and an Intel machine, same code and seed, moved 28 of 60
   numbers), so its build is one more draw of the pipeline. Each number is judged
@@ -30,7 +32,7 @@ the kernels PyTorch, MKL and OpenBLAS run, and the CPU that picks them):
 
 A build at another pipeline seed (``COMPANION_SEED=s``) is another draw too, whatever the
 machine. It is checked exactly against the draw of seed s in this kind of CPU's draws
-file when ``make draws`` made one (the same fingerprint, so the same numbers), else
+file when ``make draws`` made one (the same identity, so the same numbers), else
 against the spread of the draws (:func:`judge_seed`). The reference files hold the book's
 draw, :data:`BOOK_SEED`, and ``--update`` at another seed is refused.
 """
@@ -45,7 +47,7 @@ import pandas as pd
 
 from companion.pipeline import numerics
 from companion.pipeline.artifacts import REPO
-from companion.book import tables
+from companion.book.tables import draws as draw_tables
 from companion.book.claims import fmt, lists_summary
 from companion.racing.results import FAMILIES, family
 from companion.stats import Claim
@@ -54,7 +56,17 @@ from companion.racing.results import headline as collect
 from companion.racing.results import run_experiment
 from companion.racing.table2 import table2
 
-FOLDER = REPO / "results"
+FOLDER: Path | None = None
+"""the folder of results files, if not :func:`companion.studies.draws.results_folder`
+(a test sets it)"""
+
+
+def folder(config: profiles.Config) -> Path:
+    """Where the reference files are: :data:`FOLDER` if set, else the results folder that
+    the draws files are read from (``results/``, or ``config.results``)."""
+    from companion.studies import draws
+
+    return FOLDER if FOLDER is not None else draws.results_folder(config)
 TOLERANCES = {"table2": 0.03, "bounds": 0.05, "oracle": 0.03, "start": 0.03}
 """absolute tolerances: Table 2's simulated and observed means, its bounds, the oracle's
 value and the start values; transfer statistics and claims use their own intervals"""
@@ -68,17 +80,17 @@ SPREAD = 3.0
 from their mean"""
 
 
-def path(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path:
+def path(config: profiles.Config, fingerprint: dict | None = None) -> Path:
     """``results/reference-<profile>-<machine>.json``: the reference of the kind of CPU of
     ``fingerprint`` (this machine's by default), the file ``check --update`` writes."""
     from companion.studies import draws
 
-    return FOLDER / f"reference-{profiles.resolve(config).profile}-{draws.machine(fingerprint)}.json"
+    return folder(config) / f"reference-{config.profile}-{draws.machine(fingerprint)}.json"
 
 
-def paths(config: profiles.Config | str | None = None) -> list[Path]:
+def paths(config: profiles.Config) -> list[Path]:
     """Every reference file of the profile in the repository, one per kind of CPU."""
-    return sorted(FOLDER.glob(f"reference-{profiles.resolve(config).profile}-*.json"))
+    return sorted(folder(config).glob(f"reference-{config.profile}-*.json"))
 
 
 def _date(p: Path) -> str:
@@ -93,20 +105,20 @@ def _own_else_newest(mine: Path, found: list[Path]) -> Path | None:
     return max(found, key=_date) if found else None
 
 
-def current(config: profiles.Config | str | None = None) -> Path | None:
+def current(config: profiles.Config) -> Path | None:
     """The reference a build is checked against: this kind of CPU's file if there is one
     (the exact mode), else the newest of another kind's (another draw), else None."""
     return _own_else_newest(path(config), paths(config))
 
 
-def latest(config: profiles.Config | str | None = None) -> Path | None:
+def latest(config: profiles.Config) -> Path | None:
     """The newest reference file of the profile, whatever machine made it: the last
     deliberate change of results, which the README quotes."""
     found = paths(config)
     return max(found, key=_date) if found else None
 
 
-def draws_path(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path | None:
+def draws_path(config: profiles.Config, fingerprint: dict | None = None) -> Path | None:
     """The draws that judge a build from another machine: the draws file of the kind of
     CPU of ``fingerprint`` (this machine's by default) if there is one
     (:func:`companion.studies.draws.file`, written by ``make draws``), else the newest of
@@ -118,7 +130,8 @@ def draws_path(config: profiles.Config | str | None = None, fingerprint: dict | 
 
 def provenance() -> dict[str, str]:
     """What made a results file: the commit (and whether the tree had uncommitted
-    changes), the date, and the numerics fingerprint."""
+    changes), the date, the numerics fingerprint and the code digest of the racing chain
+    (:func:`companion.studies.draws.code`), which :func:`stale` compares with the code."""
     import subprocess
     import time
 
@@ -132,7 +145,55 @@ def provenance() -> dict[str, str]:
     commit = git("rev-parse", "HEAD")
     dirty = bool(git("status", "--porcelain", "--untracked-files=no")) if commit else None
     return {"commit": commit or "unknown", "uncommitted changes": dirty,
-            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "numerics": numerics.fingerprint()}
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "numerics": numerics.fingerprint(),
+            "code": _code()}
+
+
+def _code() -> str:
+    from companion.studies import draws
+
+    return draws.code()
+
+
+def file_code(doc: dict) -> str | None:
+    """The code digest a results file was made by: a draws file's draws' one digest, else
+    its provenance's (a reference file); None where it has none."""
+    from companion.studies import draws
+
+    if isinstance(doc.get("draws"), list) and doc["draws"]:
+        return draws.file_code(doc)
+    return doc.get("provenance", {}).get("code")
+
+
+def stale(config: profiles.Config) -> list[str]:
+    """One line for each results file of the profile (reference and draws, every numerics
+    kind) that cannot be used as it is: made by code other than this build's
+    (:func:`companion.studies.draws.code`), or unreadable. Each line names the file and
+    the command that writes it anew; empty when every file is current."""
+    from companion.studies import draws
+
+    here, lines = draws.code(), []
+    for p in paths(config) + draws.files(config):
+        try:
+            doc = json.loads(p.read_text())
+        except (OSError, ValueError) as e:
+            lines.append(f"{p.name} cannot be read ({type(e).__name__}): " + _remedy(p, config))
+            continue
+        made = file_code(doc)
+        if made != here:
+            lines.append(f"{p.name} was made by other code (digest {made}; this code is {here}): "
+                         + _remedy(p, config))
+    return lines
+
+
+def _remedy(p: Path, config: profiles.Config) -> str:
+    kind = p.stem.split("-", 2)[-1]
+    ours = kind == numerics.kind()
+    if p.name.startswith("draws-"):
+        command = "make draws" if config.profile == "full" else f"python -m companion draws --profile {config.profile}"
+    else:
+        command = f"python -m companion check --profile {config.profile} --update"
+    return f"run {command}" + ("" if ours else f" on a machine of numerics kind {kind}, or delete the file")
 
 
 def _flat(doc: dict) -> dict[str, float | str]:
@@ -172,16 +233,21 @@ def spread_tolerances(ref: dict, draws: list[dict]) -> dict[str, tuple]:
 
 def compare(fresh: dict, ref: dict, exact: bool = True) -> pd.DataFrame:
     """One row per number: reference, fresh, difference, tolerance and whether it is within.
-    ``exact``: every number must equal the reference's (the same fingerprint); else each
-    has its statistical tolerance (:data:`TOLERANCES`, the intervals of the transfer results)."""
+    ``exact``: every number must be the reference's (the same numerics identity), to
+    :func:`companion.pipeline.numerics.same_number`'s nine digits, the rule the draws
+    chapter uses too; else each has its statistical tolerance (:data:`TOLERANCES`, the
+    intervals of the transfer results)."""
     rows = []
 
     def add(quantity, r, f, tol):
-        if exact and tol is not None:
-            tol = 0.0
         if isinstance(r, str) or isinstance(f, str):
             rows.append({"quantity": quantity, "reference": r, "fresh": f, "difference": "",
                          "tolerance": "equal", "ok": r == f})
+        elif exact:
+            d = np.nan if r is None or f is None else f - r
+            rows.append({"quantity": quantity, "reference": r, "fresh": f, "difference": d,
+                         "tolerance": f"same number (rtol {numerics.RTOL:g})",
+                         "ok": r is not None and f is not None and numerics.same_number(r, f)})
         else:
             d = np.nan if r is None or f is None else f - r
             rows.append({"quantity": quantity, "reference": r, "fresh": f, "difference": d,
@@ -190,8 +256,9 @@ def compare(fresh: dict, ref: dict, exact: bool = True) -> pd.DataFrame:
     for key in ("profile", "trials", "episodes"):
         add(key, str(ref.get(key)), str(fresh.get(key)), None)
     if exact:   # the code paths (companion.pipeline.numerics) that make an exact comparison possible
-        for key, r in ref.get("numerics", {}).items():
-            add(f"numerics: {key}", str(r), str(fresh.get("numerics", {}).get(key)), None)
+        mine = numerics.identity(fresh.get("numerics", {}))
+        for key, r in numerics.identity(ref.get("numerics", {})).items():
+            add(f"numerics: {key}", str(r), str(mine[key]), None)
     for arm, values in ref["table2"].items():
         for q, r in values.items():
             tol = TOLERANCES["bounds"] if q.startswith(("l_k", "h_k")) else TOLERANCES["table2"]
@@ -209,15 +276,15 @@ def compare(fresh: dict, ref: dict, exact: bool = True) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("quantity")
 
 
-def check(config: profiles.Config | str | None = None, update: bool = False, reference: Path | None = None) -> tuple[bool, pd.DataFrame]:
+def check(config: profiles.Config, update: bool = False, reference: Path | None = None) -> tuple[bool, pd.DataFrame]:
     """Compare this build's results with the reference file; ``update`` rewrites the file.
     :returns: (all within tolerance, the difference table)."""
-    config = profiles.resolve(config)
     profile = config.profile
     refused = update_refused(config.seed) if update and reference is None else None
     if refused:
         raise ValueError(refused)
-    fresh = collect(table2(config), run_experiment(config, sensitivity_study=False, progress=False))
+    quiet = config.replace(progress=False)
+    fresh = collect(table2(quiet), run_experiment(quiet, sensitivity_study=False))
     target = Path(reference) if reference else current(config)
     if config.seed != BOOK_SEED and reference is None:   # another draw: never written as the reference
         ref = json.loads(target.read_text()) if target is not None and target.exists() else None
@@ -249,7 +316,7 @@ def update_refused(seed: int) -> str | None:
 
 def judge_seed(fresh: dict, seed: int, ref: dict | None, draws_file: Path | None = None) -> pd.DataFrame:
     """A build at pipeline seed ``seed`` (not the book's): :func:`compare` exactly with the
-    draws file's draw at that seed when that draw has the build's numerics fingerprint,
+    draws file's draw at that seed when that draw has the build's numerics identity,
     else :func:`judge` as one more draw against the spread of the draws (``ref``, the
     book's reference, gives the statistical noise; without one, the draws file's first
     draw does). ``attrs["reference"]`` names the file compared with when it is the draws
@@ -258,7 +325,7 @@ def judge_seed(fresh: dict, seed: int, ref: dict | None, draws_file: Path | None
     doc = json.loads(Path(draws_file).read_text()) if draws_file and Path(draws_file).exists() else {}
     heads = [d["headline"] for d in doc.get("draws", [])]
     mine = [d["headline"] for d in doc.get("draws", []) if d.get("seed") == seed]
-    if mine and mine[0].get("numerics") == fresh.get("numerics"):
+    if mine and numerics.identity(mine[0].get("numerics", {})) == numerics.identity(fresh.get("numerics", {})):
         diff = compare(fresh, mine[0], exact=True)
         diff.attrs["mode"] = (f"exact: this kind of CPU's draw at pipeline seed {seed} in the draws "
                               f"file (the reference files hold seed {BOOK_SEED})")
@@ -275,9 +342,9 @@ def judge(fresh: dict, ref: dict, draws_file: Path | None = None, why: str | Non
     the table's ``attrs["mode"]`` names it. ``why``, when given, says why the build is one
     more draw whatever the fingerprints (another pipeline seed); by default it is one
     when the fingerprints differ (another machine)."""
-    if why is None and fresh.get("numerics") == ref.get("numerics"):
+    if why is None and numerics.identity(fresh.get("numerics", {})) == numerics.identity(ref.get("numerics", {})):
         diff = compare(fresh, ref, exact=True)
-        diff.attrs["mode"] = "exact: the same numerics fingerprint as the reference"
+        diff.attrs["mode"] = "exact: the same numerics identity as the reference"
         return diff
     why = why or "another machine"
     if draws_file is None or not Path(draws_file).exists():
@@ -323,7 +390,7 @@ def _settle(c: dict) -> str:
     s = settle(c)
     if s is None:
         return ""
-    return f"; at this effect {tables.draws_count(s[1])} would {s[0]} it with 80% power"
+    return f"; at this effect {draw_tables.draws_count(s[1])} would {s[0]} it with 80% power"
 
 
 def draws_block(doc: dict) -> str:
@@ -392,12 +459,13 @@ def sync_readme(check: bool = False, readme: Path = README, reference: Path | No
     text = readme.read_text()
     if text.count(BEGIN) != 1 or text.count(END) != 1:
         raise ValueError(f"{readme} must hold the claims block once, between {BEGIN!r} and {END!r}")
-    source = reference or latest("full")
+    full = profiles.Config("full")
+    source = reference or latest(full)
     if source is None:
-        raise FileNotFoundError(f"no results/reference-full-<machine>.json in {FOLDER}: "
+        raise FileNotFoundError(f"no results/reference-full-<machine>.json in {folder(full)}: "
                                 "run python -m companion check --profile full --update")
     ref = json.loads(source.read_text())
-    draws_file = draws_path("full", ref.get("numerics"))   # the draws of the reference's machine
+    draws_file = draws_path(full, ref.get("numerics"))   # the draws of the reference's machine
     draws_doc = json.loads(draws_file.read_text()) if reference is None and draws_file is not None else None
     start, stop = text.index(BEGIN), text.index(END) + len(END)
     new = text[:start] + readme_block(ref, draws_doc) + text[stop:]

@@ -19,11 +19,13 @@ import pandas as pd
 
 import companion
 from companion.bandit.model import example1
+from companion.pipeline.layers import LAYERS, layer_of
 from companion.paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from companion.racing.results import run_experiment
 from companion.racing.table2 import table2 as build_table2
 from companion.book.claims import p_relation, source
-from companion.book.tables import PAPER_FIELDS, arm
+from companion.book.formatting import arm
+from companion.book.tables.basis import PAPER_FIELDS
 
 def example1_rows() -> list[dict]:
     """Example 1: the exact values of our model of Table 1 beside the printed ones."""
@@ -39,7 +41,7 @@ def example1_rows() -> list[dict]:
 def table2_rows(t) -> list[dict]:
     """Table 2: our racing analogue (a :class:`companion.racing.basis.Table2`) beside the printed one."""
     rows = []
-    # tables.PAPER_FIELDS sets the paper's true value beside our experts' values
+    # tables.basis.PAPER_FIELDS sets the paper's true value beside our experts' values
     for key, sym in (("empirical_mean", "E[V | {m}]"), ("expert_value", "E[V | do({m})], expert run"),
                      ("true_value", "E[V | do({m})], clone run"), ("lower", "l of {m}"),
                      ("upper", "h of {m}, eq. (4)")):
@@ -106,7 +108,7 @@ def modules() -> list[str]:
     for info in pkgutil.walk_packages(companion.__path__, "companion."):
         if not info.name.endswith("__main__"):
             found.append(info.name)
-    return sorted(found, key=lambda m: (companion.LAYERS[companion.layer_of(m)], m))
+    return sorted(found, key=lambda m: (LAYERS[layer_of(m)], m))
 
 
 def paper_map() -> pd.DataFrame:
@@ -119,12 +121,12 @@ def paper_map() -> pd.DataFrame:
 
 def where_things_are() -> pd.DataFrame:
     """One row per module of the package: its layer (the folder it sits in, see
-    :data:`companion.LAYERS`), its one job (its docstring's first sentence) and its
+    :data:`companion.pipeline.layers.LAYERS`), its one job (its docstring's first sentence) and its
     length in lines, read from the package itself."""
     rows = []
     for name in modules():
         module = importlib.import_module(name)
-        layer = companion.layer_of(name)
+        layer = layer_of(name)
         rows.append({"module": name.removeprefix("companion.") or "companion", "layer": layer or "root (the method)",
                      "its one job": first_sentence(inspect.getdoc(module) or ""),
                      "lines": len(Path(module.__file__).read_text().splitlines())})

@@ -14,7 +14,7 @@ The code that made an artifact is part of its key: :func:`code_key` digests the 
 of the stage's module and of every package module it imports, found by reading the
 imports (docstrings and comments left out), so changing a function a stage calls
 rebuilds it and changing a figure rebuilds nothing. Presentation modules
-(the layer :data:`companion.PRESENTATION`) may not be imported by a stage; :func:`code_key` refuses them.
+(the layer :data:`companion.pipeline.layers.PRESENTATION`) may not be imported by a stage; :func:`code_key` refuses them.
 
 The root is ``$COMPANION_CACHE`` if set, else ``artifacts/`` at the repository root
 (git-ignored), else ``~/.cache/companion``.
@@ -42,8 +42,9 @@ from typing import Any, TypeVar
 import gymnasium as gym
 from joblib import Parallel, delayed
 
-from companion import PRESENTATION, __version__
+from companion import __version__
 from companion.pipeline import numerics, sources
+from companion.pipeline.layers import PRESENTATION
 
 T = TypeVar("T")
 MANIFEST = "MANIFEST.json"
@@ -67,14 +68,21 @@ def cache_root() -> Path:
 def _canonical(params: Mapping[str, Any]) -> str:
     # the floating-point code paths are part of every key: the same code and seed give
     # other experts under other kernels (companion.pipeline.numerics), so a result built
-    # under one fingerprint is never served to a process that runs under another
-    return json.dumps({"version": __version__, "numerics": _numerics_fingerprint(), **params},
+    # under one numerics identity is never served to a process that runs under another
+    return json.dumps({"version": __version__, "numerics": _numerics_identity(), **params},
                       sort_keys=True, default=repr)
 
 
 @lru_cache(maxsize=1)
-def _numerics_fingerprint() -> dict[str, str]:
-    return numerics.fingerprint()
+def _numerics_identity() -> dict[str, str]:
+    return numerics.identity()
+
+
+def digest(obj: Any) -> str:
+    """Hex SHA-256 (first 16 digits) of the canonical JSON of ``obj`` alone: no version, no
+    numerics (what :func:`artifact_key` adds). For digests that must be the same on every
+    machine, such as the code a results file was made by."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=repr).encode()).hexdigest()[:16]
 
 
 def artifact_key(params: Mapping[str, Any]) -> str:

@@ -4,10 +4,8 @@ Bars are for a terminal (``python -m companion``) and a live kernel. ``make test
 the chapters that ``make book`` executes run with ``COMPANION_PROGRESS=0``, so that no
 bar is frozen into a built page; ``make book``'s stages draw bars when its standard
 error is a terminal, and none when it is a file or a CI log.
-The entry points that chapters and the command line call (``results.run_experiment``,
-``search.finetune_search``, every ``cli`` stage) resolve their ``progress=None`` here and
-pass the answer down to the cached stages, whose own defaults stay as they are (a
-stage's source is part of its cache key).
+An entry point reads it once, into :attr:`companion.pipeline.profiles.Config.progress`
+(:meth:`~companion.pipeline.profiles.Config.from_env`); the stages read the flag there.
 """
 
 from __future__ import annotations

@@ -267,9 +267,9 @@ def basis_params(eb, bb: BasisBudget, env_id: str, p_straight: float = P_STRAIGH
             "code": artifacts.code_key(__name__)}
 
 
-def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool, p_straight: float):
+def _build_basis(config: profiles.Config, eb, bb: BasisBudget, env_id: str, p_straight: float):
     def build(folder: Path) -> None:
-        data = experts.load_dataset(budget=eb, env_id=env_id, progress=progress, p_straight=p_straight)
+        data = experts.load_dataset(config, budget=eb, env_id=env_id, p_straight=p_straight)
         c = cluster_trajectories(data, bb.seed)
         groups = [np.flatnonzero(c.labels == j) for j in range(c.k)] + [np.arange(len(data))]
         report = {"k": c.k, "n_components": c.n_components, "silhouette": c.silhouette, "accuracy": {},
@@ -282,7 +282,7 @@ def _build_basis(eb, bb: BasisBudget, env_id: str, progress: bool, p_straight: f
         # diagnostic: every clone and every expert driven on each track (U forced); at another
         # P(U) the racing map measures the clones on each track itself (racemap.table_at)
         if p_straight == P_STRAIGHT:
-            drivers |= {f"expert_{u}": m for u, m in experts.load_experts(budget=eb, env_id=env_id).items()}
+            drivers |= {f"expert_{u}": m for u, m in experts.load_experts(config, budget=eb, env_id=env_id).items()}
             report["track_returns"] = experts.track_returns(drivers, bb.track_episodes, bb.seed + 50, env_id)
         np.savez(folder / "clustering.npz", labels=c.labels, explained=c.explained, scores=c.scores,
                  returns=data.returns, gamma=data.gamma)
@@ -308,13 +308,12 @@ def _load_basis(env_id: str):
     return load
 
 
-def load_basis(config: profiles.Config | str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
-               env_id: str = ENV_ID, progress: bool = False, p_straight: float = P_STRAIGHT) -> Basis:
+def load_basis(config: profiles.Config, *, expert_budget=None, budget: BasisBudget | None = None,
+               env_id: str = ENV_ID, p_straight: float = P_STRAIGHT) -> Basis:
     """The cached :class:`Basis`; builds the experts and the dataset first if needed.
     ``p_straight``: cloned from tau_D re-drawn with that P(U = 0) (chapter 08)."""
-    config = profiles.resolve(config)
     eb = expert_budget or config.budget(experts.BUDGETS)
     bb = budget or config.budget(BUDGETS)
     p = experts.check_p(p_straight)
-    return artifacts.cached("basis", basis_params(eb, bb, env_id, p), _build_basis(eb, bb, env_id, progress, p),
+    return artifacts.cached("basis", basis_params(eb, bb, env_id, p), _build_basis(config, eb, bb, env_id, p),
                             _load_basis(env_id), verbose=False)

@@ -131,10 +131,9 @@ def make_driver(name: str, params: Mapping) -> Callable[[], Callable[[np.ndarray
 
 
 
-def tuned_drivers(config: profiles.Config | str | None = None) -> dict[str, dict]:
+def tuned_drivers(config: profiles.Config) -> dict[str, dict]:
     """Per driver: its grid with the tuning value of each point, the chosen parameters,
     and the chosen driver's returns on the scoring seeds (cached)."""
-    config = profiles.resolve(config)
     hb = config.budget(BUDGETS)
     params = {"grids": GRIDS, "tune": hb.tune_per_context, "score": hb.score_per_context,
               "seeds": [TUNING_SEED, SCORING_SEED], "p": P, "env": artifacts.env_fingerprint(racing.ENV_ID),
@@ -178,7 +177,7 @@ def _driver_dataset(factory, episodes: int, seed: int) -> experts.ExpertDataset:
                                  ro.returns, racing.GAMMA)
 
 
-def ppo_reference(which: str, config: profiles.Config | str | None = None, progress: bool = False) -> dict:
+def ppo_reference(which: str, config: profiles.Config) -> dict:
     """One PPO reference (cached): ``"PPO, longer budget"`` continues the oracle's chosen
     policy for ``ppo_steps`` more steps; ``"PPO from the best memoryless driver"`` clones
     the tuned driver of :func:`best_memoryless` into the basis policies' architecture, then runs PPO for
@@ -187,7 +186,7 @@ def ppo_reference(which: str, config: profiles.Config | str | None = None, progr
     and the final policy's returns on the scoring seeds."""
     if which not in PPO_REFERENCES:
         raise ValueError(f"which={which!r} is not one of {PPO_REFERENCES}")
-    config = profiles.resolve(config)
+    progress = config.progress
     hb = config.budget(BUDGETS)
     ob = config.budget(oracle.BUDGETS)
     params = {"which": which, "budget": asdict(hb), "oracle": oracle.oracle_params(config),
@@ -201,7 +200,7 @@ def ppo_reference(which: str, config: profiles.Config | str | None = None, progr
         torch.set_num_threads(1)
         b = basis.load_basis(config)
         if which == PPO_REFERENCES[0]:
-            policy, _ = oracle.load_oracle(config, progress=progress)
+            policy, _ = oracle.load_oracle(config)
             init, offset = policy.state_dict(), ob.steps
         else:
             data = _driver_dataset(make_driver(params["family"], params["driver"]), hb.bc_episodes,
@@ -226,10 +225,9 @@ def _load_policy(folder: Path):
 
 
 # ---------------------------------------------------------------- the table and the line
-def upper_reference(config: profiles.Config | str | None = None) -> dict:
+def upper_reference(config: profiles.Config) -> dict:
     """h of eq. (4) (the mean return of the expert's records) and the expert's own mixed
     value on the scoring seeds (each context's expert on its own track)."""
-    config = profiles.resolve(config)
     hb = config.budget(BUDGETS)
     t = table2(config)
     models = experts.load_experts(config)
@@ -238,25 +236,24 @@ def upper_reference(config: profiles.Config | str | None = None) -> dict:
     return {"h": float(t.upper[0]), "expert": stratified_mean(own, P)}
 
 
-def references(config: profiles.Config | str | None = None, ppo: bool = True, progress: bool = False) -> dict[str, dict]:
+def references(config: profiles.Config, ppo: bool = True) -> dict[str, dict]:
     """Name -> mixed value with its 95% interval on the scoring seeds, for the oracle, the
     tuned drivers and (if ``ppo``) the PPO references; plus ``h`` (no interval: it is a
     number of the data). Cached: the oracle's key (which holds the basis stage and what it
     stands on), this stage's budget, the environment and the code."""
-    config = profiles.resolve(config)
     hb = config.budget(BUDGETS)
     params = {"oracle": oracle.oracle_params(config), "budget": asdict(hb), "ppo": bool(ppo),
               "env": artifacts.env_fingerprint(racing.ENV_ID), "code": artifacts.code_key(__name__)}
 
     def build(folder: Path) -> None:
-        (folder / "references.json").write_text(json.dumps(_references(config, hb, ppo, progress), indent=1))
+        (folder / "references.json").write_text(json.dumps(_references(config, hb, ppo), indent=1))
 
     return artifacts.cached("headroom-references", params, build,
                             lambda f: json.loads((f / "references.json").read_text()), verbose=False)
 
 
-def _references(config: profiles.Config, hb: HeadroomBudget, ppo: bool, progress: bool) -> dict[str, dict]:
-    policy, _ = oracle.load_oracle(config, progress=progress)
+def _references(config: profiles.Config, hb: HeadroomBudget, ppo: bool) -> dict[str, dict]:
+    policy, _ = oracle.load_oracle(config)
     score = Evaluator(P, hb.score_per_context, racing.GAMMA, seed=SCORING_SEED)
     out = {"oracle (PPO, chapter 07)": stratified_mean(score.returns(policy), P)}
     tuned = tuned_drivers(config)
@@ -264,9 +261,9 @@ def _references(config: profiles.Config, hb: HeadroomBudget, ppo: bool, progress
         out[f"driver, {family}"] = stratified_mean(np.array(tuned[family]["returns"]), P)
     out[WITH_MEMORY] = stratified_mean(np.array(tuned["memory"]["returns"]), P)
     if ppo:
-        artifacts.prebuild([(ppo_reference, (which, config)) for which in PPO_REFERENCES], profiles.jobs())
+        artifacts.prebuild([(ppo_reference, (which, config)) for which in PPO_REFERENCES], config.jobs)
         for which in PPO_REFERENCES:
-            out[which] = stratified_mean(np.array(ppo_reference(which, config, progress)["returns"]), P)
+            out[which] = stratified_mean(np.array(ppo_reference(which, config)["returns"]), P)
     up = upper_reference(config)
     out["expert, sees U"] = up["expert"]
     out["h, eq. (4)"] = {"value": up["h"], "lo": math.nan, "hi": math.nan, "se": math.nan, "n": 0}

@@ -283,7 +283,7 @@ def _build_experts(budget: ExpertBudget, env_id: str, jobs: int, progress: bool)
     def build(folder: Path) -> None:
         refs.update(track_references(budget, env_id))
         (folder / "references.json").write_text(json.dumps(refs))
-        n_jobs, trained, choice = profiles.jobs(jobs), {0: 0, 1: 0}, {}
+        n_jobs, trained, choice = jobs, {0: 0, 1: 0}, {}
         while len(choice) < 2:
             # the next runs of each expert still without an accepted run, the longest first, so
             # that the short ones fill the processes at the end; which run is chosen does not
@@ -318,11 +318,12 @@ def _load_experts(folder: Path) -> Experts:
                    references=refs)
 
 
-def expert_bundle(config: profiles.Config | str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                  jobs: int | None = None, progress: bool = False) -> Experts:
-    """The cached :class:`Experts`; raises :class:`ExpertUnreliable` naming a failed expert."""
-    budget = budget or profiles.resolve(config).budget(BUDGETS)
-    bundle = artifacts.cached("experts", _params(budget, env_id), _build_experts(budget, env_id, jobs, progress),
+def expert_bundle(config: profiles.Config, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID) -> Experts:
+    """The cached :class:`Experts` (``budget``, if given, instead of ``config``'s, which then
+    says only how to run); raises :class:`ExpertUnreliable` naming a failed expert."""
+    budget = budget or config.budget(BUDGETS)
+    bundle = artifacts.cached("experts", _params(budget, env_id),
+                              _build_experts(budget, env_id, config.jobs, config.progress),
                               _load_experts, verbose=False)
     for u, rep in bundle.report.items():
         if rep["finish_rate"] < rep["threshold"]:
@@ -333,7 +334,7 @@ def expert_bundle(config: profiles.Config | str | None = None, *, budget: Expert
     return bundle
 
 
-def load_experts(config: profiles.Config | str | None = None, **kw) -> dict[int, PPO]:
+def load_experts(config: profiles.Config, **kw) -> dict[int, PPO]:
     """``{0: PPO, 1: PPO}``: the context-aware expert pi_e*, cached (see :func:`expert_bundle`)."""
     return expert_bundle(config, **kw).models
 
@@ -374,9 +375,11 @@ def dataset_params(budget: ExpertBudget, env_id: str, p_straight: float = P_STRA
             "p_straight": check_p(p_straight)}
 
 
-def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool, p_straight: float):
+def _build_dataset(config: profiles.Config, budget: ExpertBudget, env_id: str, p_straight: float):
+    progress = config.progress
+
     def build(folder: Path) -> None:
-        experts = load_experts(budget=budget, env_id=env_id, jobs=jobs, progress=progress)
+        experts = load_experts(config, budget=budget, env_id=env_id)
         # U_i = 0 iff u_i < P(U = 0), with the same uniforms u_i at every P(U): the datasets of
         # two values of P(U) differ only in the episodes whose context the threshold moves
         hidden = (np.random.default_rng([budget.seed, 7]).random(budget.n_episodes) >= p_straight).astype(np.int64)
@@ -397,24 +400,25 @@ def _build_dataset(budget: ExpertBudget, env_id: str, jobs: int, progress: bool,
     return build
 
 
-def _dataset_folder(config, budget, env_id, jobs=None, progress=False, p_straight=P_STRAIGHT) -> Path:
-    budget = budget or profiles.resolve(config).budget(BUDGETS)
+def _dataset_folder(config: profiles.Config, budget, env_id, p_straight=P_STRAIGHT) -> Path:
+    budget = budget or config.budget(BUDGETS)
     return artifacts.cached("dataset", dataset_params(budget, env_id, p_straight),
-                            _build_dataset(budget, env_id, jobs, progress, check_p(p_straight)), lambda f: f,
+                            _build_dataset(config, budget, env_id, check_p(p_straight)), lambda f: f,
                             verbose=False)
 
 
-def load_dataset(config: profiles.Config | str | None = None, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
-                 jobs: int | None = None, progress: bool = False, p_straight: float = P_STRAIGHT) -> ExpertDataset:
+def load_dataset(config: profiles.Config, *, budget: ExpertBudget | None = None, env_id: str = ENV_ID,
+                 p_straight: float = P_STRAIGHT) -> ExpertDataset:
     """The expert dataset tau_D (cached; trains the experts first if needed). No context in it.
-    ``p_straight`` re-draws it with another P(U = 0), the experts unchanged (chapter 08)."""
-    with np.load(_dataset_folder(config, budget, env_id, jobs, progress, p_straight) / "dataset.npz") as z:
+    ``p_straight`` re-draws it with another P(U = 0), the experts unchanged (chapter 08);
+    ``budget``, if given, replaces ``config``'s."""
+    with np.load(_dataset_folder(config, budget, env_id, p_straight) / "dataset.npz") as z:
         cut = z["offsets"][1:-1]
         split = [tuple(np.split(z[k], cut)) for k in ("observations", "actions", "rewards")]
         return ExpertDataset(*split, returns=z["returns"].copy(), gamma=float(z["gamma"]))
 
 
-def load_hidden_contexts(config: profiles.Config | str | None = None, *, budget: ExpertBudget | None = None,
+def load_hidden_contexts(config: profiles.Config, *, budget: ExpertBudget | None = None,
                          env_id: str = ENV_ID, p_straight: float = P_STRAIGHT) -> np.ndarray:
     """DIAGNOSTIC ONLY: the hidden context U of each dataset episode.
 

@@ -106,18 +106,17 @@ def train_candidate(policy_kwargs: dict, gamma: float, init: dict | None, budget
             "seconds": time.perf_counter() - start, "curve": curve}
 
 
-def oracle_params(config: profiles.Config | str | None = None) -> dict:
+def oracle_params(config: profiles.Config) -> dict:
     """The oracle's cache key: the basis stage it starts from, its budget and its code."""
-    config = profiles.resolve(config)
     eb, bb = config.budget(experts.BUDGETS), config.budget(basis.BUDGETS)
     return {"basis": basis.basis_params(eb, bb, racing.ENV_ID), "budget": asdict(config.budget(BUDGETS)),
             "p_straight": P_STRAIGHT, "seed": config.offset(SEED), "code": artifacts.code_key(__name__)}
 
 
-def load_oracle(config: profiles.Config | str | None = None, progress: bool = True, jobs: int | None = None):
+def load_oracle(config: profiles.Config):
     """The oracle policy (cached) and its mixed value on the scoring seeds: ``(policy, value)``.
-    With two or more ``jobs`` the two candidates train in parallel processes."""
-    config = profiles.resolve(config)
+    With two or more ``config.jobs`` the two candidates train in parallel processes."""
+    progress = config.progress
     budget, b = config.budget(BUDGETS), load_basis(config)
 
     def build(folder: Path) -> None:
@@ -127,7 +126,7 @@ def load_oracle(config: profiles.Config | str | None = None, progress: bool = Tr
         inits = (None, b.policies[best].state_dict())
         args = [(dict(b.policy_kwargs), b.gamma, init, budget, progress, str(folder), cand, config.offset(SEED))
                 for init, cand in zip(inits, CANDIDATES)]
-        if profiles.jobs(jobs) > 1:
+        if config.jobs > 1:
             reports = Parallel(n_jobs=2)(delayed(train_candidate)(*a) for a in args)
         else:
             reports = [train_candidate(*a) for a in args]
@@ -143,11 +142,10 @@ def load_oracle(config: profiles.Config | str | None = None, progress: bool = Tr
     return artifacts.cached("oracle", oracle_params(config), build, load, verbose=False)
 
 
-def oracle_candidates(config: profiles.Config | str | None = None):
+def oracle_candidates(config: profiles.Config):
     """The candidates: value (scoring seeds), selection value, seconds, learning curve, chosen."""
     import pandas as pd
 
-    config = profiles.resolve(config)
     load_oracle(config)
     info = json.loads((artifacts.artifact_path("oracle", oracle_params(config)) / "value.json").read_text())
     frame = pd.DataFrame(info["candidates"]).set_index("candidate")

@@ -20,7 +20,6 @@ from companion import stats as cl
 from companion.stats import mean_ci
 from companion.paper import PAPER_CLAIMS
 from companion.pipeline import numerics
-from companion.pipeline.display import show_progress
 from companion.racing.ceiling import reference_line, references
 from companion.racing.oracle import load_oracle
 from companion.pipeline import profiles
@@ -230,16 +229,14 @@ def headline(t, result: TransferResult) -> dict:
             "transfer": stats, "claims": claims}
 
 
-def run_experiment(config: profiles.Config | str | None = None, jobs: int | None = None, scheduler: str | None = None,
-                   progress: bool | None = None, sensitivity_study: bool = True) -> TransferResult:
+def run_experiment(config: profiles.Config, sensitivity_study: bool = True) -> TransferResult:
     """The whole racing experiment at the profile's budgets (everything cached)."""
-    config, progress = profiles.resolve(config), show_progress(progress)
     budget = config.budget(BUDGETS)
     setup = racing_setup(config)
-    _, oracle_value = load_oracle(config, progress, jobs)
+    _, oracle_value = load_oracle(config)
     ref = reference(setup, budget.pool_per_context)
-    line = reference_line(references(config, progress=progress))
-    result = collect(config.profile, run_trials(setup, budget.trials, jobs, scheduler, progress),
+    line = reference_line(references(config))
+    result = collect(config.profile, run_trials(setup, budget.trials, config),
                      setup.eval_every, ref, oracle_value, line)
     if sensitivity_study:
         result.sens = sensitivity(setup, ref["pools"], budget.sensitivity_trials, result.best_arm)

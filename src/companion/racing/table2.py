@@ -29,7 +29,7 @@ from companion.racing.env import ENV_ID
 from companion.racing.rollout import simulate
 
 
-def context_agreement(labels: np.ndarray, config: profiles.Config | str | None = None, **kw) -> tuple[float, np.ndarray, np.ndarray]:
+def context_agreement(labels: np.ndarray, config: profiles.Config, **kw) -> tuple[float, np.ndarray, np.ndarray]:
     """DIAGNOSTIC ONLY (reads the hidden U): how well the clusters match the contexts.
 
     :returns: adjusted Rand index of ``labels`` vs U; per arm, the share of its records
@@ -93,20 +93,22 @@ class Table2:
                 "arms": [{k: float(v) for k, v in a.items()} for a in arms]}
 
 
-def _build_table(b: Basis, bb: BasisBudget, profile: str, env_id: str, kw: dict, progress: bool):
+def _build_table(config: profiles.Config, b: Basis, bb: BasisBudget, env_id: str, kw: dict):
+    profile, progress = config.profile, config.progress
+
     def build(folder: Path) -> None:
         k = b.k
         p, mean = empirical_summary(b.labels, b.returns, k)
         lower, upper = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=True)
         lower3, upper3 = causal_bounds(b.labels, b.returns, b.v_min, b.v_max, k, expert_optimal=False)
-        ari, purity, majority = context_agreement(b.labels, **kw)
-        models = experts.load_experts(budget=kw["budget"], env_id=env_id)
+        ari, purity, majority = context_agreement(b.labels, config, **kw)
+        models = experts.load_experts(config, budget=kw["budget"], env_id=env_id)
         # do(mu_k), U ~ P(U); then the paper's reading: the expert of the arm's majority
         # context, run without its context. Each run has its own seeds: side by side in
         # ``jobs`` processes they give what they give one after the other.
         calls = [(pol, bb.seed + 1000 + j) for j, pol in enumerate(b.policies)] + \
                 [(models[int(u)].policy, bb.seed + 3000 + j) for j, u in enumerate(majority)]
-        n_jobs = profiles.jobs()
+        n_jobs = config.jobs
         if n_jobs > 1:
             done = Parallel(n_jobs=min(n_jobs, len(calls)))(
                 delayed(_simulate)(pol, env_id, bb.n_eval_episodes, seed) for pol, seed in calls)
@@ -140,17 +142,16 @@ def _load_table(folder: Path) -> Table2:
     return Table2(**{f: (scalars[f](v) if f in scalars else v) for f, v in vals.items()})
 
 
-def table2(config: profiles.Config | str | None = None, *, expert_budget=None, budget: BasisBudget | None = None,
-           env_id: str = ENV_ID, progress: bool = False) -> Table2:
+def table2(config: profiles.Config, *, expert_budget=None, budget: BasisBudget | None = None,
+           env_id: str = ENV_ID) -> Table2:
     """The Table 2 analogue (cached): P(mu_k), E[V|mu_k], E[V|do(mu_k)] +- SE, l_k, h_k."""
-    config = profiles.resolve(config)
     name = config.profile
     eb = expert_budget or config.budget(experts.BUDGETS)
     bb = budget or config.budget(BUDGETS)
-    b = load_basis(config, expert_budget=eb, budget=bb, env_id=env_id, progress=progress)
+    b = load_basis(config, expert_budget=eb, budget=bb, env_id=env_id)
     params = {"basis": basis_params(eb, bb, env_id), "profile": name, "code": artifacts.code_key(__name__)}
     kw = {"budget": eb, "env_id": env_id}
-    return artifacts.cached("table2", params, _build_table(b, bb, name, env_id, kw, progress), _load_table,
+    return artifacts.cached("table2", params, _build_table(config, b, bb, env_id, kw), _load_table,
                             verbose=False)
 
 

@@ -283,11 +283,10 @@ def _execute(setup: Setup, trials: Sequence[int], jobs: int,
             yield _tagged(setup, t)
 
 
-def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = None, scheduler: str | None = None,
-               progress: bool = True) -> list[dict]:
-    """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival.
-    ``jobs`` processes (default :func:`companion.pipeline.profiles.jobs`), or a dask ``scheduler``."""
-    jobs = profiles.jobs(jobs)
+def run_trials(setup: Setup, trials: int | Sequence[int], config: profiles.Config) -> list[dict]:
+    """Trials ``0..trials-1`` (or the listed ones) of ``setup``; each cached on arrival, in
+    ``config.jobs`` processes or on ``config.scheduler`` (dask), with ``config.progress``'s bar."""
+    jobs, scheduler, progress = config.jobs, config.scheduler, config.progress
     trials = list(range(trials)) if isinstance(trials, int) else [int(t) for t in trials]
     params = {t: {**setup.params(), "trial": t} for t in trials}
 
@@ -310,9 +309,8 @@ def run_trials(setup: Setup, trials: int | Sequence[int], jobs: int | None = Non
                              _load, verbose=False) for t in trials]
 
 
-def racing_setup(config: profiles.Config | str | None = None, **overrides) -> Setup:
+def racing_setup(config: profiles.Config, **overrides) -> Setup:
     """The :class:`Setup` of the racing experiment from the basis policies and Table 2."""
-    config = profiles.resolve(config)
     budget, b, t2 = config.budget(BUDGETS), load_basis(config), table2(config)
     return Setup(policies=tuple(p.state_dict() for p in b.policies),
                  direct_imitation=b.direct_imitation.state_dict(), policy_kwargs=dict(b.policy_kwargs),

@@ -31,7 +31,6 @@ from companion import stats
 from companion.paper import PAPER_TABLE2
 from companion.pipeline import artifacts, numerics, profiles
 from companion.pipeline.artifacts import REPO
-from companion.pipeline.display import show_progress
 from companion.racing import experts, oracle
 from companion.racing.results import family, headline, run_experiment
 from companion.racing.table2 import table2
@@ -45,7 +44,7 @@ class DrawsBudget:
     """the pipeline seeds (0 is the draw the rest of the book shows)"""
     live: bool
     """computed when the chapter runs (else read from ``results/draws-<profile>-<machine>.json``,
-    which ``make draws`` writes: five full draws take about half an hour here)"""
+    which ``make draws`` writes: a full draw takes about eight minutes here)"""
 
 
 BUDGETS = {"ci": DrawsBudget(seeds=(0, 1, 2), live=True), "full": DrawsBudget(seeds=(0, 1, 2, 3, 4), live=False)}
@@ -61,20 +60,20 @@ CODE_MODULES = ("companion.racing.experts", "companion.racing.table2", "companio
 
 def code() -> str:
     """One digest of the code a draw runs (:data:`CODE_MODULES` and every package module
-    they import, :func:`companion.pipeline.artifacts.code_key`). A draws file made on
+    they import, :func:`companion.pipeline.artifacts.code_key`), the same on every machine
+    (no numerics in it: :func:`companion.pipeline.artifacts.digest`). A draws file made on
     another machine cannot be checked against this build by its numbers (other kernels,
-    other numbers), so it carries this digest instead."""
+    other numbers), so it carries this digest instead; the reference files carry it too."""
     keys: dict[str, str] = {}
     for m in CODE_MODULES:
         keys |= artifacts.code_key(m)
-    return artifacts.artifact_key(keys)
+    return artifacts.digest(keys)
 
 
 def machine(fingerprint: dict | None = None) -> str:
-    """The kind of CPU of a numerics fingerprint (this process's by default), as a draws
-    file names it: ``<vendor>-<widest vector extension>``, e.g. ``AuthenticAMD-avx2``."""
-    fp = numerics.fingerprint() if fingerprint is None else fingerprint
-    return f"{fp['cpu_vendor']}-{fp['cpu_isa']}"
+    """The numerics kind of a fingerprint (this process's by default), as a results file
+    names it (:func:`companion.pipeline.numerics.kind`), e.g. ``AuthenticAMD-avx2``."""
+    return numerics.kind(fingerprint)
 
 
 def trap(t, reading: str) -> bool:
@@ -83,14 +82,13 @@ def trap(t, reading: str) -> bool:
     return int(np.argmax(t.empirical_mean)) != int(np.argmax(getattr(t, READINGS[reading])))
 
 
-def draw(config: profiles.Config | str | None = None, progress: bool | None = None) -> dict:
+def draw(config: profiles.Config) -> dict:
     """One draw's summary: its experts (accepted or not, and after how many runs), Table 2
     in both readings, the trap in each, the oracle and the reference line, and the
     headline results with every claim (:func:`companion.racing.results.headline`)."""
-    config, progress = profiles.resolve(config), show_progress(progress)
-    bundle = experts.expert_bundle(config, progress=progress)
-    t = table2(config, progress=progress)
-    result = run_experiment(config, progress=progress, sensitivity_study=False)
+    bundle = experts.expert_bundle(config)
+    t = table2(config)
+    result = run_experiment(config, sensitivity_study=False)
     candidates = oracle.oracle_candidates(config)
     return {"seed": config.seed, "profile": config.profile, "numerics": numerics.fingerprint(), "code": code(),
             "experts": {str(u): {"accepted": bundle.accepted(u), "runs_needed": bundle.runs_needed(u),
@@ -106,77 +104,143 @@ def draw(config: profiles.Config | str | None = None, progress: bool | None = No
                          for c in stats.to_json(readings.claims(result))}}
 
 
-def draws(config: profiles.Config | str | None = None, seeds: Sequence[int] = (0, 1, 2, 3, 4),
-          scheduler: str | None = None, progress: bool | None = None) -> list[dict]:
+def draws(config: profiles.Config, seeds: Sequence[int] = (0, 1, 2, 3, 4)) -> list[dict]:
     """:func:`draw` for each pipeline seed, one after the other (each draw's stages use the
     machine's processes), or as tasks of the dask.distributed ``scheduler``."""
-    config = profiles.resolve(config)
-    configs = [profiles.Config(config.profile, int(s)) for s in seeds]
+    configs = [config.replace(seed=int(s)) for s in seeds]
     if not configs:
         raise ValueError("seeds is empty: give at least one pipeline seed")
-    if scheduler:
+    if config.scheduler:
         from dask.distributed import Client
 
-        with Client(scheduler) as client:
-            return client.gather([client.submit(draw, c, False, pure=False) for c in configs])
-    return [draw(c, progress) for c in configs]
+        with Client(config.scheduler) as client:   # each draw on a worker, its stages in one process
+            return client.gather([client.submit(draw, c.replace(progress=False, scheduler=None, jobs=1), pure=False)
+                                  for c in configs])
+    return [draw(c) for c in configs]
 
 
-def file(config: profiles.Config | str | None = None, fingerprint: dict | None = None) -> Path:
-    """``results/draws-<profile>-<machine>.json`` in the repository: the draws made on the
-    kind of CPU of ``fingerprint`` (:func:`machine`; this machine's by default)."""
-    return REPO / "results" / f"draws-{profiles.resolve(config).profile}-{machine(fingerprint)}.json"
+def results_folder(config: profiles.Config) -> Path:
+    """The folder of results files: ``config.results`` if set, else ``results/`` in the
+    repository."""
+    return Path(config.results) if config.results else REPO / "results"
 
 
-def files(config: profiles.Config | str | None = None) -> list[Path]:
-    """Every draws file of the profile in the repository, one per kind of CPU."""
-    return sorted((REPO / "results").glob(f"draws-{profiles.resolve(config).profile}-*.json"))
+def live(config: profiles.Config) -> bool:
+    """Whether the draws chapter computes its draws (else it reads them from a file):
+    ``config.draws`` if set (``live`` or ``files``), else the profile's budget."""
+    return config.budget(BUDGETS).live if config.draws is None else config.draws == "live"
 
 
-def _same(a: dict, b: dict) -> bool:
-    return json.dumps(a, sort_keys=True, default=repr) == json.dumps(json.loads(json.dumps(b, default=repr)),
-                                                                       sort_keys=True, default=repr)
+def file(config: profiles.Config, fingerprint: dict | None = None) -> Path:
+    """``results/draws-<profile>-<kind>.json``: the draws made under the numerics kind of
+    ``fingerprint`` (:func:`machine`; this machine's by default)."""
+    return results_folder(config) / f"draws-{config.profile}-{machine(fingerprint)}.json"
 
 
-def for_book(config: profiles.Config | str | None = None, progress: bool | None = None) -> dict:
+def files(config: profiles.Config) -> list[Path]:
+    """Every draws file of the profile, one per numerics kind."""
+    return sorted(results_folder(config).glob(f"draws-{config.profile}-*.json"))
+
+
+def read(path: Path) -> tuple[dict | None, str | None]:
+    """A draws file's document, or None and why it cannot be used (unreadable, not JSON,
+    or without the fields a draws file has)."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as e:
+        return None, f"`{Path(path).name}` cannot be read ({type(e).__name__}: {str(e)[:80]})"
+    draws_ = doc.get("draws") if isinstance(doc, dict) else None
+    if not isinstance(draws_, list) or not draws_ or not all(
+            isinstance(d, dict) and {"seed", "numerics", "headline"} <= set(d) for d in draws_):
+        return None, f"`{Path(path).name}` is not a draws file (no list of draws with seed, numerics and headline)"
+    return doc, None
+
+
+def file_code(doc: dict) -> str | None:
+    """The code digest (:func:`code`) a draws file was made by: its draws' one digest, or
+    None where they have none or disagree."""
+    found = {d.get("code") for d in doc["draws"]}
+    return found.pop() if len(found) == 1 else None
+
+
+SOURCES = ("computed", "file", "other machine", "stale", "damaged", "missing")
+"""where the draws chapter's draws come from (:func:`for_book`); the first three are shown"""
+
+
+def for_book(config: profiles.Config) -> dict:
     """The draws of the profile's :data:`BUDGETS`, as the draws chapter shows them:
-    ``{"source", "summaries", "pooled", "provenance", "path", "fresh"}``. ``source`` says
-    where they come from:
+    ``{"source", "why", "summaries", "pooled", "provenance", "path", "fresh"}``. ``source``
+    (one of :data:`SOURCES`) says where they come from, and ``why`` says it in a sentence:
 
     - ``"computed"``: live draws, computed as the chapter runs (cached stages);
-    - ``"file"``: this machine's :func:`file`, whose draw of this build's pipeline seed
-      equals this build exactly;
-    - ``"other machine"``: no file of this kind of CPU, but one made on another kind with
-      this build's code (:func:`code`). Its draws are shown as that machine's; this
-      build's own draw (``fresh``) is one more draw beside them, since other kernels train
-      other experts;
-    - ``"stale"``: a file made by other code, or this machine's file whose draw differs
-      from this build; ``"missing"``: none. Neither is shown."""
-    config = profiles.resolve(config)
+    - ``"file"``: the file of this build's numerics identity
+      (:func:`companion.pipeline.numerics.identity`), made by this build's code
+      (:func:`code`), whose draw at this build's pipeline seed is this build's draw
+      (:func:`companion.pipeline.numerics.disagreement`: equal to nine digits). Without a
+      draw at this seed, this build's draw is one more beside them (``fresh``);
+    - ``"other machine"``: no file of this identity, but one of another made by this
+      build's code. Other kernels train other experts, so its draws are shown as that
+      machine's and this build's own draw (``fresh``) is one more beside them;
+    - ``"stale"``: the file that would be shown was made by other code, or its draw at this
+      seed differs from this build's; ``"damaged"``: that file cannot be read;
+      ``"missing"``: there is none. None of these is shown, and ``why`` names the file,
+      the reason and the remedy (``make draws``)."""
     b = config.budget(BUDGETS)
-    if b.live:
-        summaries = draws(config, b.seeds, progress=progress)
-        return {"source": "computed", "summaries": summaries, "pooled": pooled(summaries), "provenance": None}
-    path = file(config)
-    others = [p for p in files(config) if p != path]
-    if not path.exists() and not others:
-        return {"source": "missing", "summaries": [], "pooled": None, "provenance": None, "path": str(path)}
-    fresh = draw(config, progress)
-    if path.exists():
-        doc = json.loads(path.read_text())
-        mine = [d for d in doc["draws"] if d["seed"] == config.seed]
-        if not mine or not _same(mine[0]["headline"], fresh["headline"]):
-            return {"source": "stale", "summaries": [], "pooled": None, "provenance": doc.get("provenance"),
-                    "path": str(path)}
+    if live(config):
+        summaries = draws(config, b.seeds)
+        return {"source": "computed", "why": "computed as this page ran (their stages cached)",
+                "summaries": summaries, "pooled": pooled(summaries), "provenance": None}
+
+    def hidden(source: str, path: Path, why: str, doc: dict | None = None) -> dict:
+        return {"source": source, "why": why, "summaries": [], "pooled": None,
+                "provenance": (doc or {}).get("provenance"), "path": str(path)}
+
+    mine = file(config)
+    found = files(config)
+    if not found:
+        return hidden("missing", mine, f"no draws file of this profile exists (`{mine.name}` for this "
+                                       "machine): run `make draws`")
+    fresh = draw(config)
+    docs = {p: read(p) for p in found}
+    if mine in docs and docs[mine][0] is None:
+        return hidden("damaged", mine, f"{docs[mine][1]}: run `make draws` to write it anew")
+    ident = numerics.identity(fresh["numerics"])
+    same_kind = [p for p, (d, _) in docs.items() if d is not None
+                 and all(numerics.identity(x["numerics"]) == ident for x in d["draws"])]
+    if same_kind:
+        p = mine if mine in same_kind else same_kind[0]
+        doc = docs[p][0]
+        made = file_code(doc)
+        if made != fresh["code"]:
+            return hidden("stale", p, f"`{p.name}` was made by other code (digest {made}; this build "
+                                      f"runs {fresh['code']}): run `make draws`", doc)
+        at = [d for d in doc["draws"] if d["seed"] == config.seed]
+        if at:
+            differs = numerics.disagreement(at[0]["headline"], fresh["headline"], "headline")
+            if differs:
+                return hidden("stale", p, f"`{p.name}`'s draw at pipeline seed {config.seed} is not "
+                                          f"this build's ({differs}): run `make draws`", doc)
         return {"source": "file", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
-                "provenance": doc.get("provenance"), "path": str(path), "fresh": fresh}
-    docs = [(p, json.loads(p.read_text())) for p in others]
-    same = [(p, d) for p, d in docs if all(x.get("code") == fresh["code"] for x in d["draws"])]
-    if not same:
-        return {"source": "stale", "summaries": [], "pooled": None, "provenance": docs[-1][1].get("provenance"),
-                "path": str(docs[-1][0])}
-    p, doc = max(same, key=lambda pd: pd[1].get("provenance", {}).get("date", ""))
+                "why": f"read from `{p.name}`, " + (
+                    "whose draw at this page's pipeline seed equals this build's" if at else
+                    f"which has no draw at this page's pipeline seed ({config.seed}): this build's "
+                    "own draw is one more, in the last row of the first table, and is not pooled"),
+                "provenance": doc.get("provenance"), "path": str(p), "fresh": None if at else fresh}
+    usable = [(p, d) for p, (d, _) in docs.items() if d is not None]
+    same_code = [(p, d) for p, d in usable if file_code(d) == fresh["code"]]
+    if not same_code:
+        p, doc = (usable[-1] if usable else (found[-1], None))
+        why = (f"`{p.name}`, of another numerics kind, was made by other code (digest "
+               f"{file_code(doc)}; this build runs {fresh['code']})" if doc else docs[p][1])
+        return hidden("stale" if doc else "damaged", p, f"{why}; this machine ({machine()}) has no "
+                                                        f"file of its own: run `make draws`", doc)
+    p, doc = max(same_code, key=lambda pd: pd[1].get("provenance", {}).get("date", ""))
+    there = machine(doc["draws"][0]["numerics"])
     return {"source": "other machine", "summaries": doc["draws"], "pooled": pooled(doc["draws"]),
+            "why": f"read from `{p.name}`, made by this build's code under other numerics ({there}; "
+                   f"this build runs {machine()}). Other kernels train other experts, so this build's "
+                   "own draw is one more draw, in the last row of the first table, and is not pooled "
+                   "with them",
             "provenance": doc.get("provenance"), "path": str(p), "fresh": fresh}
 
 

@@ -85,9 +85,9 @@ def _budgets(config: profiles.Config):
     return config.budget(experts.BUDGETS), config.budget(basis.BUDGETS), config.budget(transfer.BUDGETS)
 
 
-def budget(config: profiles.Config | str | None = None) -> RaceMapBudget:
-    """The racing map's own budgets for ``config`` (default: the one in force)."""
-    return profiles.resolve(config).budget(BUDGETS)
+def budget(config: profiles.Config) -> RaceMapBudget:
+    """The racing map's own budgets for ``config``."""
+    return config.budget(BUDGETS)
 
 
 # ---------------------------------------------------------------- tau_D and the basis at p
@@ -96,12 +96,11 @@ def dataset_params(p: float, eb: experts.ExpertBudget) -> dict:
     return experts.dataset_params(eb, ENV_ID, check_p(p))
 
 
-def load_dataset_at(p: float, config: profiles.Config | str | None = None) -> tuple[experts.ExpertDataset, np.ndarray]:
+def load_dataset_at(p: float, config: profiles.Config) -> tuple[experts.ExpertDataset, np.ndarray]:
     """tau_D re-drawn at P(U = 0) = ``p`` and, for diagnostics only, its hidden contexts."""
-    config = profiles.resolve(config)
     eb, _, _ = _budgets(config)
-    return (experts.load_dataset(budget=eb, p_straight=check_p(p)),
-            experts.load_hidden_contexts(budget=eb, p_straight=p))
+    return (experts.load_dataset(config, budget=eb, p_straight=check_p(p)),
+            experts.load_hidden_contexts(config, budget=eb, p_straight=p))
 
 
 def basis_params(p: float, eb, bb) -> dict:
@@ -109,9 +108,8 @@ def basis_params(p: float, eb, bb) -> dict:
     return basis.basis_params(eb, bb, ENV_ID, check_p(p))
 
 
-def load_basis_at(p: float, config: profiles.Config | str | None = None) -> basis.Basis:
+def load_basis_at(p: float, config: profiles.Config) -> basis.Basis:
     """The basis policies cloned from tau_D at P(U = 0) = ``p`` (cached)."""
-    config = profiles.resolve(config)
     eb, bb, _ = _budgets(config)
     return basis.load_basis(config, expert_budget=eb, budget=bb, p_straight=check_p(p))
 
@@ -122,23 +120,22 @@ def _by_context(policy, n: int, seed: int) -> np.ndarray:
     return Evaluator((0.5, 0.5), n, racing.GAMMA, seed=seed).returns(policy)
 
 
-def expert_values(config: profiles.Config | str | None = None) -> np.ndarray:
+def expert_values(config: profiles.Config) -> np.ndarray:
     """(2, 2): mean return of the expert for context u (row) on track u' (column), U
     forced; the same at every P(U), so computed once (cached)."""
-    config = profiles.resolve(config)
     eb, _, _ = _budgets(config)
     n = budget(config).table_per_context
     params = {"experts": experts.dataset_params(eb, ENV_ID)["experts"], "n": n, "seed": TABLE_SEED,
               "code": artifacts.code_key(__name__)}
 
     def build(folder: Path) -> None:
-        models = experts.load_experts(budget=eb)
+        models = experts.load_experts(config, budget=eb)
         np.save(folder / "values.npy", np.array([_by_context(models[u].policy, n, TABLE_SEED).mean(axis=1)
                                                  for u in (0, 1)]))
     return artifacts.cached("racemap-experts", params, build, lambda f: np.load(f / "values.npy"), verbose=False)
 
 
-def table_at(p: float, config: profiles.Config | str | None = None) -> dict:
+def table_at(p: float, config: profiles.Config) -> dict:
     """The Table 2 analogue at P(U = 0) = ``p`` as a JSON-ready dict (cached).
 
     Arrays per arm k: ``p_arm`` P(mu_k), ``empirical_mean`` E[V | mu_k], ``lower`` l_k,
@@ -152,7 +149,6 @@ def table_at(p: float, config: profiles.Config | str | None = None) -> dict:
     ``expert_trap`` (the same for the experts), ``h`` the common cap.
     """
     p = check_p(p)
-    config = profiles.resolve(config)
     eb, bb, _ = _budgets(config)
     n = budget(config).table_per_context
     params = {"basis": basis_params(p, eb, bb), "p_straight": p, "n": n, "seed": TABLE_SEED,
@@ -191,11 +187,10 @@ def _jsonable(d: dict) -> dict:
 
 
 # ---------------------------------------------------------------- the bandit on frozen arms at p
-def racing_setup_at(p: float, config: profiles.Config | str | None = None, **overrides) -> transfer.Setup:
+def racing_setup_at(p: float, config: profiles.Config, **overrides) -> transfer.Setup:
     """The transfer experiment's :class:`~companion.racing.transfer.Setup` at P(U = 0) = ``p``:
     the basis policies and the eq. (4) bounds of that P(U), the episodes' contexts drawn
     with it. At the paper's value it is ``transfer.racing_setup`` itself (the headline run)."""
-    config = profiles.resolve(config)
     _, _, tb = _budgets(config)
     if is_default(p):
         return transfer.racing_setup(config, **overrides)
@@ -223,9 +218,8 @@ def replay_summary(setup: transfer.Setup, pools: np.ndarray, trials: int) -> dic
             "share_diff": share["causal_ucb"] - share["ucb"], "regret_diff": regret["causal_ucb"] - regret["ucb"]}
 
 
-def replay_at(p: float, config: profiles.Config | str | None = None) -> dict:
+def replay_at(p: float, config: profiles.Config) -> dict:
     """:func:`replay_summary` on the frozen basis policies of P(U = 0) = ``p`` (cached)."""
-    config = profiles.resolve(config)
     _, _, tb = _budgets(config)
     setup, trials = racing_setup_at(p, config), budget(config).replay_trials
     params = {"setup": setup.params(), "pool_per_context": tb.pool_per_context, "trials": trials,
@@ -252,29 +246,26 @@ def replay_at(p: float, config: profiles.Config | str | None = None) -> dict:
     return artifacts.cached("racemap-replay", params, build, load, verbose=False)
 
 
-def online(setup: transfer.Setup, pool_per_context: int, trials: int, jobs: int | None = None,
-           progress: bool = False) -> dict:
+def online(setup: transfer.Setup, pool_per_context: int, trials: int, config: profiles.Config) -> dict:
     """The full online pipeline (PPO fine-tuning on line 6) of ``setup``: the transfer
     trials of :func:`companion.racing.transfer.run_trials` (cached one per trial) and, per trial,
     the worse-arm share of Algorithm 1 less that of plain UCB (the best arm: the best
     basis policy at the start) and the final evaluation of each method."""
     ref = transfer.reference(setup, pool_per_context)
     best = int(np.argmax(ref["basis_values"]))
-    runs = transfer.run_trials(setup, trials, jobs, progress=progress)
+    runs = transfer.run_trials(setup, trials, config)
     share = {m: np.array([(r[m]["arms"] != best).mean() for r in runs]) for m in ("causal_ucb", "ucb")}
     final = {m: np.array([float(r[m]["evals"][-1]) for r in runs]) for m in setup.methods}
     return {"best_arm": best, "basis_values": ref["basis_values"], "share": share, "final": final,
             "share_diff": share["causal_ucb"] - share["ucb"], "trials": len(runs)}
 
 
-def online_at(p: float, config: profiles.Config | str | None = None, trials: int | None = None, jobs: int | None = None,
-              progress: bool = False) -> dict:
+def online_at(p: float, config: profiles.Config, trials: int | None = None) -> dict:
     """:func:`online` at P(U = 0) = ``p`` with ``trials`` trials (default: the map's
     ``online_trials``); at the paper's value, with the headline's trials, it is the headline run."""
-    config = profiles.resolve(config)
     _, _, tb = _budgets(config)
     n = budget(config).online_trials if trials is None else int(trials)
-    return online(racing_setup_at(p, config), tb.pool_per_context, n, jobs, progress)
+    return online(racing_setup_at(p, config), tb.pool_per_context, n, config)
 
 
 # ---------------------------------------------------------------- the map
@@ -286,13 +277,12 @@ TABLE_FIELDS = ("k", "h", "greedy_arm", "best_arm", "expert_best_arm", "trap", "
                 "expert_value", "majority_context", "purity")
 
 
-def racing_map(config: profiles.Config | str | None = None, p_grid=P_GRID) -> list[dict]:
+def racing_map(config: profiles.Config, p_grid=P_GRID) -> list[dict]:
     """The racing cells of the study's JSON: per P(U = 0) and measure, the paired
     difference Alg. 1 - UCB on frozen arms (``estimate`` with its 95% t interval ``lo``,
     ``hi`` over ``n`` trials) beside that P(U)'s Table 2 numbers."""
-    config = profiles.resolve(config)
     expert_values(config)   # shared by every P(U): built once, before the processes start
-    artifacts.prebuild([(replay_at, (p, config)) for p in p_grid], profiles.jobs())
+    artifacts.prebuild([(replay_at, (p, config)) for p in p_grid], config.jobs)
     cells = []
     for p in p_grid:
         t, r = table_at(p, config), replay_at(p, config)

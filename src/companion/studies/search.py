@@ -18,7 +18,6 @@ import pandas as pd
 from companion.pipeline import artifacts
 from companion.pipeline.artifacts import prebuild
 from companion.stats import mean_ci
-from companion.pipeline.display import show_progress
 from companion.racing.finetune import Finetune
 from companion.racing.ceiling import reference_line, references
 from companion.pipeline import profiles
@@ -67,13 +66,17 @@ LONG_FIRST_TRIAL = 200
 """the long curves' trials are LONG_FIRST_TRIAL, LONG_FIRST_TRIAL + 1, ...: no other study's"""
 
 
+def _one(config: profiles.Config) -> profiles.Config:
+    """``config`` for one task among many in a pool: one process, no bar, no scheduler."""
+    return config.replace(jobs=1, progress=False, scheduler=None)
+
+
 def _cached(setup, trial: int) -> bool:
     params = {**setup.params(), "trial": trial}
     return artifacts.is_valid(artifacts.artifact_path(STAGE, params), params)
 
 
-def finetune_search(config: profiles.Config | str | None = None, seeds: int | None = None, jobs: int | None = None,
-                    schemes: dict[str, Finetune] | None = None, progress: bool | None = None):
+def finetune_search(config: profiles.Config, seeds: int | None = None, schemes: dict[str, Finetune] | None = None):
     """Each scheme fine-tunes the best basis policy alone (one arm, no bandit).
 
     Trials ``100..100+seeds-1`` (default :data:`SEEDS` of the profile): not the headline
@@ -81,20 +84,19 @@ def finetune_search(config: profiles.Config | str | None = None, seeds: int | No
     share of the gap to the reference line closed) and the evaluation curves,
     ``{name: (trials, checkpoints)}``.
     """
-    config, progress = profiles.resolve(config), show_progress(progress)
     seeds = config.budget(SEEDS) if seeds is None else int(seeds)
     base = racing_setup(config)
     ref = reference(base, config.budget(BUDGETS).pool_per_context)
-    _, line = reference_line(references(config, progress=progress))
+    _, line = reference_line(references(config))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])
     setups = {name: replace(base, scheme=scheme, methods=("direct_imitation",), direct_imitation=base.policies[best])
               for name, scheme in (schemes or SCHEMES).items()}
     trials = range(FIRST_TRIAL, FIRST_TRIAL + seeds)
     # every (scheme, trial) in one pool, so that no process waits for a scheme's last trial
-    prebuild([(run_trials, (s, [t], 1, None, False)) for s in setups.values() for t in trials
-              if not _cached(s, t)], profiles.jobs(jobs))
-    runs = {name: run_trials(setup, trials, jobs=jobs, progress=progress) for name, setup in setups.items()}
+    prebuild([(run_trials, (s, [t], _one(config))) for s in setups.values() for t in trials
+              if not _cached(s, t)], config.jobs)
+    runs = {name: run_trials(setup, trials, config) for name, setup in setups.items()}
     curves = {name: np.stack([r["direct_imitation"]["evals"] for r in rs]) for name, rs in runs.items()}
     seconds = {name: [r["direct_imitation"]["seconds"] for r in rs] for name, rs in runs.items()}
     return ranking(curves, seconds, start, line), curves
@@ -130,29 +132,27 @@ def ranking(curves: dict[str, np.ndarray], seconds: dict[str, list[float]], star
     return pd.DataFrame(rows).set_index("scheme")
 
 
-def long_curves(config: profiles.Config | str | None = None, jobs: int | None = None,
-                progress: bool | None = None) -> dict:
+def long_curves(config: profiles.Config) -> dict:
     """Line 6's scheme (``transfer.SCHEME``) and the search's best scheme (the highest mean
     change of :func:`finetune_search`, if another) each fine-tune the best basis policy
     alone for :data:`LONG` episodes. :returns: ``curves`` ``{scheme: (trials, checkpoints)}``,
     ``eval_at`` (episodes), the ``start`` value, the reference ``line`` and its name, and the
     ``halfway`` level between them."""
-    config, progress = profiles.resolve(config), show_progress(progress)
     lb = config.budget(LONG)
     base = racing_setup(config)
     ref = reference(base, config.budget(BUDGETS).pool_per_context)
-    line_name, line = reference_line(references(config, progress=progress))
+    line_name, line = reference_line(references(config))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])
-    table, _ = finetune_search(config, jobs=jobs, progress=progress)
+    table, _ = finetune_search(config)
     chosen = next(n for n, s in SCHEMES.items() if s == SCHEME)
     names = list(dict.fromkeys([chosen, summary(table, chosen)["best"]]))
     setups = {n: replace(base, scheme=SCHEMES[n], methods=("direct_imitation",), direct_imitation=base.policies[best],
                          episodes=lb.episodes, eval_every=lb.eval_every) for n in names}
     trials = list(range(LONG_FIRST_TRIAL, LONG_FIRST_TRIAL + lb.trials))
-    prebuild([(run_trials, (s, [t], 1, None, False)) for s in setups.values() for t in trials
-              if not _cached(s, t)], profiles.jobs(jobs))
-    curves = {n: np.stack([r["direct_imitation"]["evals"] for r in run_trials(s, trials, jobs=jobs, progress=progress)])
+    prebuild([(run_trials, (s, [t], _one(config))) for s in setups.values() for t in trials
+              if not _cached(s, t)], config.jobs)
+    curves = {n: np.stack([r["direct_imitation"]["evals"] for r in run_trials(s, trials, config)])
               for n, s in setups.items()}
     return {"curves": curves, "eval_at": lb.eval_every * np.arange(1, lb.episodes // lb.eval_every + 1),
             "start": start, "line": line, "line_name": line_name, "halfway": start + 0.5 * (line - start),

@@ -66,9 +66,9 @@ BUDGETS = {"ci": StudyBudget(seeds=200, horizon=2_000, records=2_000,
                                n_records=(20, 100, 1_000, 10_000), boot=2_000)}
 
 
-def budget(config: profiles.Config | str | None = None) -> StudyBudget:
-    """The study's budgets for ``config`` (default: the profile in force)."""
-    return profiles.resolve(config).budget(BUDGETS)
+def budget(config: profiles.Config) -> StudyBudget:
+    """The study's budgets for ``config``."""
+    return config.budget(BUDGETS)
 
 
 # ---- settings around Example 1 ---------------------------------------------------------

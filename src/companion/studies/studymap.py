@@ -19,11 +19,10 @@ from joblib import Parallel, delayed
 from companion.pipeline import artifacts
 from companion.studies.intersect import grid_intersected
 from companion.pipeline import profiles
-from companion.pipeline.profiles import jobs
 from companion.studies.study import (ORDERS, TIE_RULES, TIE_SCALES, StudyBudget, budget, grid_gap_bound, grid_p_context_accuracy,
                     grid_records_scale, grid_tie_scale)
 
-def bandit_map(config: profiles.Config | str | None = None) -> dict[str, list[dict]]:
+def bandit_map(config: profiles.Config) -> dict[str, list[dict]]:
     """Every bandit grid of the study under ``config``: ``{"bandit": rows, "intersected": rows}``.
 
     ``bandit`` holds the four panels of :data:`PANELS` and chapter 03's tie x scale x arm
@@ -34,7 +33,7 @@ def bandit_map(config: profiles.Config | str | None = None) -> dict[str, list[di
     params = {"budget": asdict(B), "code": artifacts.code_key(__name__)}
 
     def build(folder: Path) -> None:
-        (folder / "map.json").write_text(json.dumps(_bandit_map(B, jobs(None))))
+        (folder / "map.json").write_text(json.dumps(_bandit_map(B, config.jobs)))
 
     return artifacts.cached("study-bandit", params, build, lambda f: json.loads((f / "map.json").read_text()),
                             verbose=False)
@@ -72,24 +71,25 @@ def _bandit_map(B: StudyBudget, jobs: int = 1) -> dict[str, list[dict]]:
     return {"bandit": rows, "intersected": got["intersected"]}
 
 
-def tie_scale_rows(B: StudyBudget, scales, orders=ORDERS, jobs: int = 1) -> list[dict]:
+def tie_scale_rows(config: profiles.Config, B: StudyBudget, scales, orders=ORDERS) -> list[dict]:
     """The rows of ``grid_tie_scale(B, orders=orders, scales=scales)``, in its order.
 
     A cell's row depends on the cell and the budget alone, so when ``B`` is the map's
-    budget and the map's tie panels hold every scale asked for, the rows are the map's
-    (cached; built if missing); otherwise they are computed.
+    budget under ``config`` and the map's tie panels hold every scale asked for, the rows
+    are the map's (cached; built if missing); otherwise they are computed (in
+    ``config.jobs`` processes).
     """
-    if B != budget() or not set(map(float, scales)) <= set(TIE_SCALES):
-        return grid_tie_scale(B, orders=orders, scales=scales, jobs=jobs)
-    got = {(r["order"], r["tie"], r["scale"]): r for r in bandit_map()["bandit"]
+    if B != budget(config) or not set(map(float, scales)) <= set(TIE_SCALES):
+        return grid_tie_scale(B, orders=orders, scales=scales, jobs=config.jobs)
+    got = {(r["order"], r["tie"], r["scale"]): r for r in bandit_map(config)["bandit"]
            if r["panel"] in ("tie x scale", "tie x scale x order")}
     return [{**got[(o, t, float(s))], "panel": "tie x scale"} for o in orders for t in TIE_RULES for s in scales]
 
 
-def tie_rules(B: StudyBudget, scale: float = 144.0) -> dict[str, dict]:
+def tie_rules(config: profiles.Config, B: StudyBudget, scale: float = 144.0) -> dict[str, dict]:
     """:func:`companion.studies.study.tie_rules` (each tie rule, and plain UCB, on Example 1 at
     ``scale``), from the map's rows when it holds them (:func:`tie_scale_rows`)."""
-    rows = {r["tie"]: r for r in tie_scale_rows(B, (scale,), orders=("best=1",))}
+    rows = {r["tie"]: r for r in tie_scale_rows(config, B, (scale,), orders=("best=1",))}
     return {**rows, "plain UCB": {"regret_ucb": rows["mean"]["regret_ucb"], "n": B.seeds, "horizon": B.horizon}}
 
 

@@ -26,13 +26,13 @@ COLORS = {
 
 def use_style() -> None:
     """A quiet, readable default for every figure in the book, and (in a kernel) tables
-    whose index name sits in the header's corner (:func:`companion.book.tables.corner`)."""
+    whose index name sits in the header's corner (:func:`companion.book.formatting.corner`)."""
     plt.rcParams.update({
         "figure.figsize": (6.4, 3.6), "figure.dpi": 110, "axes.grid": True,
         "grid.alpha": 0.3, "axes.spines.top": False, "axes.spines.right": False,
         "legend.frameon": False, "font.size": 10,
     })
-    from companion.book.tables import show_frames_with_corner_names
+    from companion.book.formatting import show_frames_with_corner_names
 
     show_frames_with_corner_names()
 

@@ -1,0 +1,134 @@
+"""Chapter 11's tables and counts: the pipeline run again at other seeds, pooled over the
+draws (the experts, Table 2, the references, the claims and the other readings)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from companion.book.formatting import arm, figures, interval
+from companion.racing.experts import TRACK_NAMES
+
+
+def draws_experts_frame(summaries: list[dict]) -> pd.DataFrame:
+    """Per draw: each expert's own-track return beside its track's reference, whether the
+    acceptance rule passed it and after how many PPO runs, and the trap in both readings."""
+    yes = {True: "yes", False: "no"}
+    rows = {}
+    for s in summaries:
+        r = {}
+        for u, e in s["experts"].items():
+            track = TRACK_NAMES[int(u)]
+            ref = "" if e["reference"] is None else f" (reference {figures(e['reference'])})"
+            r[f"{track} expert: V on its track"] = figures(e["own_track_return"]) + ref
+            r[f"{track} expert: accepted, runs"] = f"{yes[e['accepted']]}, {e['runs_needed']}"
+        r["trap, experts' reading"] = yes[s["trap"]["experts"]]
+        r["trap, clones' reading"] = yes[s["trap"]["clones"]]
+        rows[s["seed"]] = r
+    return pd.DataFrame(rows).T.rename_axis("pipeline seed")
+
+
+DRAW_TABLE2 = {"E[V|mu_k]": "E[V | μ]", "E[V|do(expert)]": "E[V | do(μ)], experts",
+               "E[V|do(mu_k)]": "E[V | do(μ)], clones", "l_k": "l", "h_k eq. (4)": "h, eq. (4)"}
+"""the Table 2 values that the draws chapter sets beside the paper's, with their labels"""
+
+
+def draws_table2_label(key: str) -> str:
+    """The row label of a pooled Table 2 value, ``"mu_1 E[V|do(expert)]"`` -> ``"μ₁: E[V | do(μ)], experts"``."""
+    a, q = key.split(" ", 1)
+    return f"{arm(int(a.split('_')[1]))}: {DRAW_TABLE2[q]}"
+
+
+def draws_table2_frame(pooled: dict) -> pd.DataFrame:
+    """Table 2 over the draws: per arm and value, each draw's number, the median and the
+    spread (standard deviation) over draws, and the paper's."""
+    rows = {}
+    for key, v in pooled["table2"].items():
+        rows[draws_table2_label(key)] = {**{f"seed {s}": figures(x) for s, x in zip(pooled["seeds"], v["per_draw"])},
+                      "median": figures(v["median"]), "spread (sd)": figures(v["sd"], 2), "paper": figures(v["paper"])}
+    return pd.DataFrame(rows).T
+
+
+def draws_references_frame(summaries: list[dict]) -> pd.DataFrame:
+    """Per draw: the best basis policy's start value, each oracle candidate's value
+    (PPO without U, from random weights and from that basis policy; the one chosen on the
+    selection seeds, the oracle, marked), whether the oracle is above that start, and the
+    reference line (chapter 08's strongest context-unaware policy) with its name. A
+    summary written before the candidates were recorded shows the oracle alone."""
+    rows = {}
+    for s in summaries:
+        h, line, o = s["headline"], s["reference_line"], s.get("oracle", {})
+        row = {"best basis policy at the start": figures(max(h["basis_values"]))}
+        for name, v in o.get("candidates", {}).items():
+            row[f"PPO {name}"] = figures(v) + (" (chosen)" if name == o.get("chosen") else "")
+        if not o.get("candidates"):   # the chosen candidate's value is the oracle's
+            row["oracle π*"] = figures(h["oracle_value"])
+        row |= {"oracle above the start": "yes" if h["oracle_value"] > max(h["basis_values"]) else "no",
+                "reference line": f"{figures(line['value'])} ({line['name']})"}
+        rows[s["seed"]] = row
+    return pd.DataFrame(rows).T.rename_axis("pipeline seed")
+
+
+MANY_DRAWS = 1000
+"""beyond this many draws a count is not worth printing: the effect is about 0"""
+
+
+def draws_count(n: float, about: bool = True) -> str:
+    """``about 6 draws`` (``6 draws`` without ``about``), or ``more than 1,000 draws``
+    beyond :data:`MANY_DRAWS`."""
+    if n > MANY_DRAWS:
+        return f"more than {MANY_DRAWS:,} draws"
+    return f"{'about ' if about else ''}{int(n):,} draws"
+
+
+def _settle_cell(c: dict) -> str:
+    from companion.studies.draws import settle
+
+    s = settle(c)
+    return "—" if s is None else f"{draws_count(s[1], about=False)} to {s[0]}"
+
+
+def draws_claims_frame(pooled: dict) -> pd.DataFrame:
+    """Each claim pooled over draws (the draw as the unit): the mean effect with its 95% t
+    interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds on
+    its own trials, the within-draw intervals' widths beside the between-draw spread, and
+    for a claim not established the draws that would establish or refute it at its
+    observed effect with 80% power (:func:`companion.studies.draws.settle`);
+    rows (list, claim), the paper's claims first, each list its own Holm family."""
+    from companion.racing.results import FAMILIES, family
+
+    lists = {name: c.get("list", family(name)) for name, c in pooled["claims"].items()}
+
+    def order(kv):   # the paper's list first, then the book's, then any other list
+        return FAMILIES.index(lists[kv[0]]) if lists[kv[0]] in FAMILIES else len(FAMILIES)
+
+    rows = {}
+    for name, c in sorted(pooled["claims"].items(), key=order):
+        widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
+        rows[(lists[name], name)] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
+                      "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
+                      ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
+                      "verdict over draws": c["verdict"],
+                      "holds in draws": f"{c['holds_in']} of {c['draws']}",
+                      "spread between draws (sd)": figures(float(np.std(c["per_draw"], ddof=1)) if c["draws"] > 1 else 0.0, 2),
+                      "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—",
+                      "draws to settle it (80% power)": _settle_cell(c)}
+    out = pd.DataFrame(rows).T
+    out.index.names = ["list", "claim"]
+    return out
+
+
+def readings_counts(over: dict | None) -> dict[str, str]:
+    """Glue values for each claim of :func:`companion.studies.draws.pooled_readings`:
+    ``r_<key>_holds`` ("2 of 5"), ``r_<key>_refuted`` and ``r_<key>_pooled`` (the verdict
+    over the draws), ``<key>`` from :data:`companion.studies.readings.KEYS`; dashes when
+    there are no pooled readings."""
+    from companion.studies import readings
+
+    out = {}
+    for name, key in readings.KEYS.items():
+        o = over[name] if over else None
+        out[f"r_{key}_holds"] = f"{o['holds_in']} of {o['draws']}" if o else "—"
+        out[f"r_{key}_refuted"] = f"{o['verdicts'].count('refuted')}" if o else "—"
+        out[f"r_{key}_pooled"] = o["verdict"] if o else "not computed"
+    return out
