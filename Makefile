@@ -39,8 +39,8 @@ $(STAMP): environment.lock pyproject.toml
 # the draws files), so a changed src/companion, results/ or lock re-executes every chapter
 # (the expensive stages stay cached in artifacts/ under their own keys). Every cached stage
 # is built (python -m companion all, two processes where the work splits, the tuned drivers
-# in a lower-priority child beside the experts: companion.book.cli.BACKGROUND) while the chapters
-# run, up to four at a time, into the build's jupyter-cache (companion.book.chapters):
+# in a lower-priority child beside the experts: companion.cli.commands.BACKGROUND) while the chapters
+# run, up to four at a time, into the build's jupyter-cache (companion.cli.chapters):
 # a chapter that needs a stage not yet built waits for it (artifacts' build lock), and the
 # chapters run at the lowest priority (nice), so they fill the cores the stages leave idle
 # without slowing the stages down. The reproduction chapter, which tabulates
@@ -59,12 +59,12 @@ book: $(STAMP)
 	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
 	  $(PY) -m companion all --profile full & stages=$$!; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
-	  nice -n 19 $(PY) -m companion.book.chapters --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
+	  nice -n 19 $(PY) -m companion.cli.chapters --cache _build/.jupyter_cache --jobs 4 --all-but-last; rc=$$?; \
 	[ $$rc = 0 ] || kill $$stages 2>/dev/null; \
 	wait $$stages; src=$$?; \
 	[ $$rc = 0 ] && [ $$src = 0 ] || { echo "make book: chapters exit $$rc, stages exit $$src"; exit 1; }; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 \
-	  $(PY) -m companion.book.chapters --cache _build/.jupyter_cache --jobs 2 || exit 1; \
+	  $(PY) -m companion.cli.chapters --cache _build/.jupyter_cache --jobs 2 || exit 1; \
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build . || exit 1; \
 	echo "$$digest" > _build/.src-digest; \
 	echo "make book: $$(( $$(date +%s) - start )) s wall-clock (profile full)"; \
@@ -92,7 +92,7 @@ draws: $(STAMP)
 pdf: book browser-deps
 	COMPANION_PROFILE=full COMPANION_PROGRESS=0 OMP_NUM_THREADS=1 $(VENV)/bin/jupyter-book build --builder singlehtml .
 	cp _build/singlehtml/book/intro.html _build/singlehtml/companion.html
-	$(PY) -m companion.book.pdf _build/singlehtml/companion.html _build/companion.pdf
+	$(PY) -m companion.cli.pdf _build/singlehtml/companion.html _build/companion.pdf
 
 # JupyterLab on the chapters. jupytext's viewer opens a .md chapter as a notebook; autosave is
 # off so that opening or running a chapter never rewrites its .md (save with Ctrl+S to keep an

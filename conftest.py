@@ -171,7 +171,7 @@ class JupytextNotebook(nbval.plugin.IPyNbFile):
             yield from super().collect()
 
     def setup(self):
-        from companion.book.chapters import IpcKernelManager
+        from companion.cli.chapters import IpcKernelManager
 
         # nbval starts the kernel here: over IPC, where ipykernel does not warn (chapters.over_ipc)
         with mock.patch.object(nbval.kernel, "KernelManager", IpcKernelManager):

@@ -35,7 +35,7 @@ def time_transfer(setup, pool_per_context: int, trials: int, sensitivity_trials:
         with tempfile.TemporaryDirectory(prefix="bench-transfer-") as tmp:
             os.environ["COMPANION_CACHE"] = tmp
             t0 = time.perf_counter()
-            ref = transfer.reference(setup, pool_per_context)
+            ref = transfer.starts_and_pools(setup, pool_per_context)
             t_ref = time.perf_counter() - t0
             t0 = time.perf_counter()
             runs = transfer.run_trials(setup, trials, config)

@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from companion.book.chapters import is_notebook, read_chapter, toc_order
+from companion.cli.chapters import is_notebook, read_chapter, toc_order
 
 SKIP = ("01_bandit_example", "02_causal_bounds", "03_causal_ucb")
 

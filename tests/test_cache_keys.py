@@ -114,8 +114,8 @@ def _modules() -> list[str]:
                   for p in SRC.rglob("*.py") if p.name != "__main__.py")
 
 
-@pytest.mark.parametrize("module", [m for m in _modules() if not m.startswith(PRESENTATION)])
-def test_no_module_outside_the_book_layer_imports_presentation(module):
+@pytest.mark.parametrize("module", [m for m in _modules() if LAYERS[layer_of(m)] < LAYERS[layer_of(PRESENTATION)]])
+def test_no_module_below_the_book_layer_imports_presentation(module):
     artifacts.code_key(module)   # raises if a figure or a book table is in the closure
 
 
@@ -141,7 +141,7 @@ def test_every_layer_is_a_folder_that_says_its_job():
 
 def test_presentation_in_a_stage_is_refused():
     with pytest.raises(ValueError, match="presentation"):
-        artifacts.code_key("companion.book.cli")
+        artifacts.code_key("companion.cli.commands")
 
 
 # ---------------------------------------------------------------- no stale path

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from companion.book import chapters as ex
+from companion.cli import chapters as ex
 
 ROOT = Path(__file__).resolve().parents[1]
 

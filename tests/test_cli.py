@@ -7,7 +7,9 @@ import json
 
 import pytest
 
-from companion.book import cli, reference
+from companion.cli import commands as cli
+import companion.verify.check
+from companion import verify
 from companion.pipeline import profiles
 
 EXPECTED_KEYS = {"experts": {"0", "1"}, "dataset": {"n_episodes", "returns"}, "basis": {"k", "accuracy"},
@@ -23,7 +25,7 @@ EXTRA_ARGS = {"readme": ["--check"],   # a test must not rewrite the README
 def test_each_stage_runs_under_ci(stage, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("COMPANION_JOBS", "2")      # the real environment exists in worker processes
     if stage == "check":    # no reference yet: this build's numbers are written as one (in a tmp folder)
-        monkeypatch.setattr(reference, "FOLDER", tmp_path / "results")
+        monkeypatch.setattr(verify.files, "FOLDER", tmp_path / "results")
     if stage == "readme":   # a copy of the README whose claims are current
         _readme_copy(tmp_path, monkeypatch, current=True)
     out = tmp_path / f"{stage}.json"
@@ -34,7 +36,7 @@ def test_each_stage_runs_under_ci(stage, tmp_path, monkeypatch, capsys):
     assert f"json: {out}" in capsys.readouterr().out
     if stage == "check":
         assert doc["ok"] is True and doc["moved"] == [] and doc["mode"] == "exact", doc["mode"]
-        assert [p.name for p in (tmp_path / "results").iterdir()] == [reference.path(CI).name]
+        assert [p.name for p in (tmp_path / "results").iterdir()] == [verify.files.path(CI).name]
     if stage == "readme":
         assert doc["current"] is True
 
@@ -46,13 +48,13 @@ def _readme_copy(tmp_path, monkeypatch, current: bool):
     (or left stale), that ``python -m companion readme`` reads and writes instead of the
     repository's."""
     readme = tmp_path / "README.md"
-    readme.write_text(reference.README.read_text())
-    sync = reference.sync_readme
+    readme.write_text(verify.readme.README.read_text())
+    sync = verify.readme.sync_readme
     sync(readme=readme)
     if not current:
         text = readme.read_text()
-        readme.write_text(text.replace(reference.END, "- *a claim the results do not make*\n" + reference.END))
-    monkeypatch.setattr(reference, "sync_readme", lambda check=False: sync(check=check, readme=readme))
+        readme.write_text(text.replace(verify.readme.END, "- *a claim the results do not make*\n" + verify.readme.END))
+    monkeypatch.setattr(verify.readme, "sync_readme", lambda check=False: sync(check=check, readme=readme))
     return readme
 
 
@@ -69,10 +71,10 @@ def test_readme_says_whether_its_claims_are_current(check, current, rc, tmp_path
         assert ("are current" in said) == current and ("differ" in said) == (not current)
     else:
         assert "a claim the results do not make" not in readme.read_text()
-        assert reference.sync_readme(check=True) is True
+        assert verify.readme.sync_readme(check=True) is True
 
 
-COMMITTED = sorted((reference.REPO / "results").glob("reference-ci-*.json"))
+COMMITTED = sorted((verify.readme.REPO / "results").glob("reference-ci-*.json"))
 
 
 @pytest.fixture
@@ -82,17 +84,17 @@ def headline(tmp_path, monkeypatch):
     fresh = {k: v for k, v in json.loads(COMMITTED[0].read_text()).items() if k != "provenance"}
     folder = tmp_path / "results"
     folder.mkdir()
-    monkeypatch.setattr(reference, "FOLDER", folder)
-    monkeypatch.setattr(reference, "table2", lambda config: None)
-    monkeypatch.setattr(reference, "run_experiment", lambda config, **kw: None)
-    monkeypatch.setattr(reference, "collect", lambda t, r: json.loads(json.dumps(fresh)))
-    monkeypatch.setattr(reference, "draws_path", lambda config, fingerprint=None: None)
+    monkeypatch.setattr(verify.files, "FOLDER", folder)
+    monkeypatch.setattr(verify.check, "table2", lambda config: None)
+    monkeypatch.setattr(verify.check, "run_experiment", lambda config, **kw: None)
+    monkeypatch.setattr(verify.check, "collect", lambda t, r: json.loads(json.dumps(fresh)))
+    monkeypatch.setattr(verify.check, "draws_path", lambda config, fingerprint=None: None)
     return fresh, folder
 
 
 def _write(path, ref: dict) -> None:
     """A reference file as ``check --update`` writes it: made by this code (its provenance)."""
-    path.write_text(json.dumps({**ref, "provenance": reference.provenance()}))
+    path.write_text(json.dumps({**ref, "provenance": verify.provenance.provenance()}))
 
 
 def _check(tmp_path, *args) -> tuple[int, dict]:
@@ -106,7 +108,7 @@ def test_check_on_this_kind_of_cpu_is_exact(moved, headline, tmp_path, capsys):
     fresh, folder = headline
     ref = json.loads(json.dumps(fresh))
     ref["oracle_value"] += moved
-    _write(reference.path(CI), ref)
+    _write(verify.files.path(CI), ref)
     rc, doc = _check(tmp_path)
     assert doc["mode"].startswith("exact: the same numerics"), doc["mode"]
     if moved:
@@ -125,7 +127,7 @@ def test_check_against_another_kind_of_cpu_allows_the_noise(moved, rc, headline,
     ref["numerics"] = {**ref["numerics"], "cpu_vendor": "OtherVendor", "torch": "0.0+other"}   # other kernels
     ref["oracle_value"] += moved
     _write(folder / "reference-ci-OtherVendor-sse2.json", ref)
-    assert not reference.path(CI).exists()
+    assert not verify.files.path(CI).exists()
     got, doc = _check(tmp_path)
     assert got == rc and doc["mode"].startswith("another machine"), doc["mode"]
     assert [m["quantity"] for m in doc["moved"]] == ([] if rc == 0 else ["oracle value"])
@@ -134,8 +136,8 @@ def test_check_against_another_kind_of_cpu_allows_the_noise(moved, rc, headline,
 def test_check_update_writes_this_kind_of_cpu_file(headline, tmp_path, capsys):
     fresh, folder = headline
     rc = cli.main(["check", "--profile", "ci", "--update"])
-    assert rc == 0 and f"reference results written: {reference.path(CI)}" in capsys.readouterr().out
-    written = json.loads(reference.path(CI).read_text())
+    assert rc == 0 and f"reference results written: {verify.files.path(CI)}" in capsys.readouterr().out
+    written = json.loads(verify.files.path(CI).read_text())
     assert {k: v for k, v in written.items() if k != "provenance"} == fresh
 
 

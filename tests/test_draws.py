@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from companion import stats
-from companion.book import reference
+import companion.verify.check
+from companion import verify
 from companion.book.tables import draws as draw_tables
 from companion.pipeline import profiles
 from companion.studies import draws
@@ -110,13 +111,13 @@ def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it(
     assert draws.settle(c) == ("establish", n)   # the mean, 0.03, is on the claim's side
     row = draw_tables.draws_claims_frame(draws.pooled(doc["draws"])).iloc[0]
     assert row["draws to settle it (80% power)"] == f"{int(n):,} draws to establish"
-    assert f"at this effect about {int(n):,} draws would establish it" in reference.draws_block(doc)
+    assert f"at this effect about {int(n):,} draws would establish it" in verify.readme.draws_block(doc)
     # an effect on the other side of the claim's threshold would refute it
     assert draws.settle(dict(c, estimate=-0.03)) == ("refute", n)
     # a claim that holds over its draws is settled: nothing to say
     settled = {"draws": [_summary(s, e, AMD) for s, e in enumerate((0.10, 0.12, 0.11))]}
     assert draws.settle(draws.pooled(settled["draws"])["claims"]["less regret than direct imitation"]) is None
-    assert "would establish" not in reference.draws_block(settled)
+    assert "would establish" not in verify.readme.draws_block(settled)
 
 
 def test_a_committed_draws_file_has_the_pooled_block_this_code_computes():
@@ -137,7 +138,7 @@ def test_every_committed_results_file_was_made_by_this_code():
     here = draws.code()
     found = sorted(draws.results_folder(profiles.Config("full")).glob("*.json"))
     assert found
-    stale = {p.name: reference.file_code(json.loads(p.read_text())) for p in found}
+    stale = {p.name: verify.provenance.file_code(json.loads(p.read_text())) for p in found}
     assert {name: code for name, code in stale.items() if code != here} == {}, f"this code is {here}"
 
 
@@ -216,14 +217,14 @@ def test_the_draws_source_can_be_forced(monkeypatch, tmp_path):
 
 
 def test_stale_names_each_results_file_of_other_code_in_one_line(tmp_path, monkeypatch):
-    monkeypatch.setattr(reference, "FOLDER", tmp_path)
+    monkeypatch.setattr(verify.files, "FOLDER", tmp_path)
     full = profiles.Config("full", results=str(tmp_path))
     here = draws.code()
     (tmp_path / "reference-full-AuthenticAMD-avx2.json").write_text(json.dumps({"provenance": {"code": here}}))
-    assert reference.stale(full) == []
+    assert verify.provenance.stale(full) == []
     (tmp_path / "draws-full-AuthenticAMD-avx2.json").write_text(_doc([_summary(0, 0.1, AMD, code="old")], AMD))
     (tmp_path / "reference-full-GenuineIntel-avx512.json").write_text("{")
-    lines = reference.stale(full)
+    lines = verify.provenance.stale(full)
     assert len(lines) == 2
     assert lines[0].startswith("reference-full-GenuineIntel-avx512.json cannot be read")
     assert "on a machine of numerics kind GenuineIntel-avx512" in lines[0]
@@ -236,21 +237,21 @@ def test_check_names_each_stale_file_in_one_line_and_exits_3(monkeypatch, capsys
     exits 3, which make book turns into its closing line (run make draws)."""
     import pandas as pd
 
-    from companion.book import cli
+    from companion.cli import commands as cli
 
     diff = pd.DataFrame({"quantity": ["oracle value"], "ok": [True]}).set_index("quantity")
     diff.attrs.update(reference="results/reference-ci-X.json", mode="exact")
-    monkeypatch.setattr(reference, "check", lambda config, update=False: (True, diff))
+    monkeypatch.setattr(verify.check, "check", lambda config, update=False: (True, diff))
     line = "draws-ci-X.json was made by other code (digest old; this code is new): run make draws"
-    monkeypatch.setattr(reference, "stale", lambda config: [line])
+    monkeypatch.setattr(verify.provenance, "stale", lambda config: [line])
     assert cli.main(["check", "--profile", "ci"]) == cli.STALE == 3
     out = capsys.readouterr().out.splitlines()
     assert [o for o in out if o.startswith("stale results file:")] == [f"stale results file: {line}"]
-    monkeypatch.setattr(reference, "stale", lambda config: [])
+    monkeypatch.setattr(verify.provenance, "stale", lambda config: [])
     assert cli.main(["check", "--profile", "ci"]) == 0
     # moved results against a reference of this code still fail
     failed = diff.copy()
     failed["ok"] = False
     failed.attrs.update(diff.attrs)
-    monkeypatch.setattr(reference, "check", lambda config, update=False: (False, failed))
+    monkeypatch.setattr(verify.check, "check", lambda config, update=False: (False, failed))
     assert cli.main(["check", "--profile", "ci"]) == 1

@@ -1,4 +1,4 @@
-"""make book's chapter runner (companion.book.chapters): the order it runs the
+"""make book's chapter runner (companion.cli.chapters): the order it runs the
 chapters in, and that what it stores is what the book build looks up."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import yaml
 
-from companion.book import chapters as ex
+from companion.cli import chapters as ex
 
 ROOT = Path(__file__).resolve().parents[1]
 

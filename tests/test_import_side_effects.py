@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from companion.book import chapters, cli
+from companion.cli import chapters
+from companion.cli import commands as cli
 from companion.pipeline import numerics, session, sources
 
 AUTOGROUP = "/proc/self/autogroup"
@@ -172,7 +173,7 @@ KERNEL_PROBE = """
 import sys
 import nbformat
 from jupyter_cache.executors.utils import single_nb_execution
-from companion.book import chapters
+from companion.cli import chapters
 nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("print(6 * 7)")])
 nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
 kw = {"kernel_manager_class": chapters.AsyncIpcKernelManager} if sys.argv[1] == "ipc" else {}

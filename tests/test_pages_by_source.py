@@ -19,7 +19,8 @@ import nbclient
 import pytest
 from nbformat.v4 import new_code_cell
 
-from companion.book import reference
+import companion.verify.check
+from companion import verify
 from companion.pipeline import numerics, profiles
 from companion.studies import draws
 
@@ -38,7 +39,7 @@ RUNS = [("draws", s) for s in EXPECTED] + [("intro", "other machine"), ("intro",
 
 def _write(folder: Path, name: str, summaries: list[dict]) -> None:
     doc = {"profile": "ci", "draws": summaries, "pooled": draws.pooled(summaries),
-           "provenance": reference.provenance()}
+           "provenance": verify.provenance.provenance()}
     (folder / name).write_text(json.dumps(doc))
 
 

@@ -109,7 +109,7 @@ def test_two_processes_that_need_one_artifact_build_it_once(cache, tmp_path):
 
 
 def test_cli_lists_stages(capsys):
-    from companion.book.cli import build_parser
+    from companion.cli.commands import build_parser
 
     with pytest.raises(SystemExit):
         build_parser().parse_args(["--help"])
@@ -196,16 +196,15 @@ def test_no_function_takes_a_config_or_a_string_and_no_stage_reads_the_switches(
     src = artifacts.REPO / "src" / "companion"
     mixed, reads = [], []
     # where the environment may be read: the Config's builder and the progress switch it
-    # reads, the process set-up (the numerics pins), the command line, the chapter runner;
-    # and the cache's root (COMPANION_CACHE), which is not a Config field
-    allowed = {"pipeline/profiles.py", "pipeline/display.py", "pipeline/numerics.py", "pipeline/artifacts.py",
-               "book/cli.py", "book/chapters.py", "book/browser.py"}
+    # reads, the process set-up (the numerics pins), the cache's root (COMPANION_CACHE,
+    # which is not a Config field); and the entry points, the layer cli/
+    allowed = {"pipeline/profiles.py", "pipeline/display.py", "pipeline/numerics.py", "pipeline/artifacts.py"}
     for path in sorted(src.rglob("*.py")):
         text = path.read_text()
         if re.search(r"Config \| str", text):
             mixed.append(path.name)
         rel = str(path.relative_to(src))
-        if ("os.environ" in text or "getenv" in text) and rel not in allowed:
+        if ("os.environ" in text or "getenv" in text) and rel not in allowed and not rel.startswith("cli/"):
             reads.append(rel)
     assert mixed == [] and reads == []
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from companion.studies import errata
-from companion.book import reference
+import companion.verify.check
+from companion import verify
 from companion.book.tables import transfer as transfer_tables
 from companion.pipeline import profiles
 from companion.racing import replay
@@ -26,7 +27,7 @@ def _doc():
 
 
 def test_identical_results_pass():
-    diff = reference.compare(_doc(), _doc())
+    diff = verify.compare.compare(_doc(), _doc())
     assert diff["ok"].all() and len(diff) >= 10
 
 
@@ -34,10 +35,10 @@ def test_a_moved_value_fails_and_is_named():
     fresh = copy.deepcopy(_doc())
     fresh["table2"]["mu_0"]["E[V|mu_k]"] += 0.031          # beyond the 0.03 tolerance
     fresh["transfer"]["causal_ucb: final return"]["value"] += 0.01   # within its half-width
-    diff = reference.compare(fresh, _doc(), exact=False)
+    diff = verify.compare.compare(fresh, _doc(), exact=False)
     assert list(diff.index[~diff["ok"]]) == ["Table 2 mu_0 E[V|mu_k]"]
     # with the same fingerprint any difference is a change of code
-    exact = reference.compare(fresh, _doc(), exact=True)
+    exact = verify.compare.compare(fresh, _doc(), exact=True)
     assert set(exact.index[~exact["ok"]]) == {"Table 2 mu_0 E[V|mu_k]", "causal_ucb: final return"}
 
 
@@ -60,30 +61,30 @@ def test_another_machine_is_one_more_draw(tmp_path):
     draws.write_text(json.dumps({"draws": [{"headline": _draw(s)} for s in (-0.1, -0.05, 0.0, 0.05, 0.1)]}))
     # a build on another CPU whose numbers fall among the draws' passes ...
     other = {**_draw(0.07), "numerics": {"cpu_isa": "avx512"}}
-    diff = reference.judge(other, ref, draws)
+    diff = verify.compare.judge(other, ref, draws)
     assert diff["ok"].all() and diff.attrs["mode"].startswith("another machine: one more draw")
     # ... and fails when the same fingerprint says it should have been exact
-    assert not reference.judge({**other, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
+    assert not verify.compare.judge({**other, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
     # a change of code that moves the bounds far beyond the draws' spread fails in both modes
     broken = copy.deepcopy(other)
     broken["table2"]["mu_0"]["l_k"] -= 1.0
-    bad = reference.judge(broken, ref, draws)
+    bad = verify.compare.judge(broken, ref, draws)
     assert list(bad.index[~bad["ok"]]) == ["Table 2 mu_0 l_k"]
-    assert not reference.judge({**broken, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
+    assert not verify.compare.judge({**broken, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
     # a verdict none of the draws gave fails; not established never does
     flipped = copy.deepcopy(other)
     flipped["claims"]["beats direct imitation"]["verdict"] = "refuted"
-    assert not reference.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
+    assert not verify.compare.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
     flipped["claims"]["beats direct imitation"]["verdict"] = "not established"
-    assert reference.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
+    assert verify.compare.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
     # without a draws file, another machine is held to the statistical noise alone
-    assert reference.judge(other, ref, tmp_path / "none.json").attrs["mode"].startswith("another machine, and no")
+    assert verify.compare.judge(other, ref, tmp_path / "none.json").attrs["mode"].startswith("another machine, and no")
 
 
 def test_a_changed_verdict_fails():
     fresh = copy.deepcopy(_doc())
     fresh["claims"]["beats direct imitation"]["verdict"] = "not established"
-    diff = reference.compare(fresh, _doc())
+    diff = verify.compare.compare(fresh, _doc())
     assert not diff.loc["claim 'beats direct imitation': verdict", "ok"]
 
 
@@ -95,9 +96,9 @@ def test_collect_reads_a_result():
                                                        np.array([-0.1, 0.2]), np.array([-0.12, 0.22]))
         lower, upper, upper3 = np.array([-2.0, -5.0]), np.array([0.4, 0.4]), np.array([0.6, 0.8])
 
-    doc = reference.collect(T, res)
+    doc = verify.check.collect(T, res)
     assert set(doc["claims"]) == {c.name for c in res.claim_list()}
-    assert reference.compare(doc, doc)["ok"].all()
+    assert verify.compare.compare(doc, doc)["ok"].all()
 
 
 def test_errata_assumption_as_printed_is_not_enough():
@@ -157,7 +158,7 @@ def test_transfer_frame_marks_censored_counts():
 def test_the_readme_quotes_the_committed_full_results():
     """README.md's list of claims is generated from the newest reference-full-<machine>.json; a reference
     rewritten without the README (or a README edited by hand) fails here."""
-    assert reference.sync_readme(check=True), "run: python -m companion readme"
+    assert verify.readme.sync_readme(check=True), "run: python -m companion readme"
 
 
 def test_a_kind_of_cpu_is_checked_against_its_own_reference(tmp_path, monkeypatch):
@@ -165,36 +166,36 @@ def test_a_kind_of_cpu_is_checked_against_its_own_reference(tmp_path, monkeypatc
 
     intel = {"cpu_vendor": "GenuineIntel", "cpu_isa": "avx512"}
     amd = {"cpu_vendor": "AuthenticAMD", "cpu_isa": "avx2"}
-    monkeypatch.setattr(reference, "FOLDER", tmp_path)
-    assert reference.path(profiles.Config("ci"), amd).name == "reference-ci-AuthenticAMD-avx2.json"
-    assert reference.current(profiles.Config("ci")) is None and reference.latest(profiles.Config("ci")) is None
+    monkeypatch.setattr(verify.files, "FOLDER", tmp_path)
+    assert verify.files.path(profiles.Config("ci"), amd).name == "reference-ci-AuthenticAMD-avx2.json"
+    assert verify.files.current(profiles.Config("ci")) is None and verify.files.latest(profiles.Config("ci")) is None
     for fp, date in ((intel, "2026-12-01 10:00:00"), (amd, "2026-12-20 10:00:00")):
-        reference.path(profiles.Config("ci"), fp).write_text(json.dumps({"provenance": {"date": date}}))
-    reference.path(profiles.Config("full"), intel).write_text("{}")
-    assert reference.paths(profiles.Config("ci")) == [reference.path(profiles.Config("ci"), amd), reference.path(profiles.Config("ci"), intel)]
+        verify.files.path(profiles.Config("ci"), fp).write_text(json.dumps({"provenance": {"date": date}}))
+    verify.files.path(profiles.Config("full"), intel).write_text("{}")
+    assert verify.files.paths(profiles.Config("ci")) == [verify.files.path(profiles.Config("ci"), amd), verify.files.path(profiles.Config("ci"), intel)]
     machine = draws.machine
     for here, expected in ((intel, intel), (amd, amd), ({"cpu_vendor": "Other", "cpu_isa": "x"}, amd)):
         monkeypatch.setattr(draws, "machine", lambda fp=None, here=here: machine(here if fp is None else fp))
-        assert reference.current(profiles.Config("ci")) == reference.path(profiles.Config("ci"), expected)   # its own, else the newest
-    assert reference.latest(profiles.Config("ci")) == reference.path(profiles.Config("ci"), amd)
+        assert verify.files.current(profiles.Config("ci")) == verify.files.path(profiles.Config("ci"), expected)   # its own, else the newest
+    assert verify.files.latest(profiles.Config("ci")) == verify.files.path(profiles.Config("ci"), amd)
 
 
 def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
-    ref = json.loads(reference.latest(profiles.Config("full")).read_text())
+    ref = json.loads(verify.files.latest(profiles.Config("full")).read_text())
     name = next(iter(ref["claims"]))
     ref["claims"][name]["verdict"] = "refuted" if ref["claims"][name]["verdict"] != "refuted" else "holds"
     (tmp_path / "ref.json").write_text(json.dumps(ref))
     readme = tmp_path / "README.md"
-    readme.write_text(f"intro\n{reference.BEGIN}\nSTALE-BLOCK\n{reference.END}\nrest\n")
-    assert not reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
-    assert reference.sync_readme(readme=readme, reference=tmp_path / "ref.json") is False
+    readme.write_text(f"intro\n{verify.readme.BEGIN}\nSTALE-BLOCK\n{verify.readme.END}\nrest\n")
+    assert not verify.readme.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+    assert verify.readme.sync_readme(readme=readme, reference=tmp_path / "ref.json") is False
     text = readme.read_text()
     assert text.startswith("intro\n") and text.endswith("rest\n") and "STALE-BLOCK" not in text
     assert f"*{name}*: **{ref['claims'][name]['verdict']}**" in text
-    assert reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+    assert verify.readme.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
     readme.write_text("no block here\n")
     with pytest.raises(ValueError, match="must hold the claims block once"):
-        reference.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
+        verify.readme.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
 
 
 def _failed(diff) -> list[str]:
@@ -212,40 +213,40 @@ def test_another_pipeline_seed_is_exact_against_its_draw_else_one_more_draw(tmp_
     draws.write_text(json.dumps({"draws": [{"seed": i, "headline": {**_draw(s), "numerics": fp}}
                                            for i, s in enumerate(shifts)]}))
     seed1 = {**_draw(-0.05), "numerics": fp}
-    diff = reference.judge_seed(seed1, 1, ref, draws)
+    diff = verify.compare.judge_seed(seed1, 1, ref, draws)
     assert diff["ok"].all() and diff.attrs["mode"].startswith("exact: this kind of CPU's draw at pipeline seed 1")
     assert diff.attrs["reference"] == str(draws)
     # the same numbers held to the book's seed-0 reference would fail: this is what the seed changes
-    assert not reference.judge(seed1, ref, draws)["ok"].all()
+    assert not verify.compare.judge(seed1, ref, draws)["ok"].all()
     # exact means exact: a number moved within the draws' spread fails against the draw of its seed
     moved = copy.deepcopy(seed1)
     moved["oracle_value"] += 0.01
-    assert _failed(reference.judge_seed(moved, 1, ref, draws)) == ["oracle value"]
+    assert _failed(verify.compare.judge_seed(moved, 1, ref, draws)) == ["oracle value"]
     # a seed the file has no draw of is one more draw, against the spread
     seed7 = {**_draw(0.07), "numerics": fp}
-    other = reference.judge_seed(seed7, 7, ref, draws)
+    other = verify.compare.judge_seed(seed7, 7, ref, draws)
     assert other["ok"].all() and other.attrs["mode"].startswith("another pipeline seed (7): one more draw")
     broken = copy.deepcopy(seed7)
     broken["table2"]["mu_0"]["l_k"] -= 1.0   # a change to the bounds fails here too
-    assert _failed(reference.judge_seed(broken, 7, ref, draws)) == ["Table 2 mu_0 l_k"]
+    assert _failed(verify.compare.judge_seed(broken, 7, ref, draws)) == ["Table 2 mu_0 l_k"]
     # a draw of seed 1 made on another kind of CPU is not exact for this one
     other_cpu = {**seed1, "numerics": {"cpu_isa": "avx512"}}
-    assert reference.judge_seed(other_cpu, 1, ref, draws).attrs["mode"].startswith("another pipeline seed (1)")
+    assert verify.compare.judge_seed(other_cpu, 1, ref, draws).attrs["mode"].startswith("another pipeline seed (1)")
     # with no reference file, another seed is still one more draw against the draws (never
     # written as the reference), and with nothing to judge it by it is refused
-    alone = reference.judge_seed(seed7, 7, None, draws)
+    alone = verify.compare.judge_seed(seed7, 7, None, draws)
     assert alone["ok"].all() and alone.attrs["mode"].startswith("another pipeline seed (7): one more draw")
-    assert _failed(reference.judge_seed(broken, 7, None, draws)) == ["Table 2 mu_0 l_k"]
+    assert _failed(verify.compare.judge_seed(broken, 7, None, draws)) == ["Table 2 mu_0 l_k"]
     with pytest.raises(ValueError, match="no reference file and no draws file"):
-        reference.judge_seed(seed7, 7, None, tmp_path / "none.json")
+        verify.compare.judge_seed(seed7, 7, None, tmp_path / "none.json")
 
 
 def test_update_at_another_pipeline_seed_is_refused_before_any_work(capsys, monkeypatch):
-    from companion.book import cli
+    from companion.cli import commands as cli
 
     monkeypatch.setenv(profiles.SEED_VAR, "0")   # the cli writes --seed here; restored after
     assert cli.main(["check", "--profile", "ci", "--seed", "1", "--update"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "pipeline seed 1" in err
     with pytest.raises(ValueError, match="pipeline seed 1"):
-        reference.check(profiles.Config("ci", 1), update=True)
+        verify.check.check(profiles.Config("ci", 1), update=True)

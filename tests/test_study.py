@@ -9,11 +9,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from companion.book import cli
+from companion.cli import commands as cli
 from companion.pipeline import profiles
 from companion.studies import intersect, study, studymap
 from companion.bounds import intersect_bounds
-from companion.studies.study import Cell, StudyBudget, simulate
+from companion.studies.study import Cell, StudyBudget, simulate_bandits
 from companion.ucb import CausalUCB, cap_binds_until
 
 TINY = StudyBudget(seeds=6, horizon=300, records=200, n_records=(20, 200), boot=100)
@@ -46,12 +46,12 @@ def reference_arms(model, lower, upper, seed, horizon, scale, tie, u):
 @pytest.mark.parametrize("bound", ["eq3", "eq4", None])
 @pytest.mark.parametrize("cell", [Cell(scale=36.0), Cell(p_context=0.2, scale=9.0, order="best=0"),
                                   Cell(p_context=0.7, accuracy=0.6, scale=144.0)])
-def test_simulate_matches_causal_ucb_exactly(tie, bound, cell):
+def test_simulate_bandits_matches_causal_ucb_exactly(tie, bound, cell):
     model, seeds, T = cell.model(), [0, 3, 11], 800
     values = study.episodes(model, T, seeds)
     lower, upper = study.data_bounds(model, 50, seeds, bound) if bound else (None, None)
     u = study.tie_uniforms(T, seeds)
-    out = simulate(values, lower, upper, scale=cell.scale, tie=tie, tie_draws=u)
+    out = simulate_bandits(values, lower, upper, scale=cell.scale, tie=tie, tie_draws=u)
     for j, s in enumerate(seeds):
         ref = reference_arms(model, None if bound is None else lower[j],
                              None if bound is None else upper[j], s, T, cell.scale, tie, u[j])
@@ -60,9 +60,9 @@ def test_simulate_matches_causal_ucb_exactly(tie, bound, cell):
 
 @pytest.mark.parametrize("explore", ["log", "inverse"])
 @pytest.mark.parametrize("mean_rule", ["running", "paper"])
-def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
+def test_simulate_bandits_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
     """The errata chapter's readings of Algorithm 1 (f(i) = 1/i, line 7 as printed) run
-    through batch.simulate: the same arms and final means as CausalUCB, and errata's
+    through batch.simulate_bandits: the same arms and final means as CausalUCB, and errata's
     regret curves are bandit.simulate_regret's."""
     from companion.studies import errata
     from companion.bandit.model import simulate_regret
@@ -71,7 +71,7 @@ def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
     f = {"log": log_explore, "inverse": inverse_explore}[explore]
     model, seeds, T = Cell(p_context=0.3, scale=36.0).model(), [0, 5], 600
     kw = dict(scale=36.0, explore=f, mean_rule=mean_rule)
-    out = simulate(study.episodes(model, T, seeds), **kw)
+    out = simulate_bandits(study.episodes(model, T, seeds), **kw)
     for j, s in enumerate(seeds):
         bandit = CausalUCB(model.n_arms, seed=s, **kw)
         table = model.sample_rounds(T, np.random.default_rng(s), study.NOISE)
@@ -92,18 +92,18 @@ def test_simulate_matches_causal_ucb_with_other_f_and_line7(explore, mean_rule):
     assert not np.array_equal(by_index, errata.final_regret(model, T, seeds, study.NOISE, **dict(capped, tie="mean")))
 
 
-def test_simulate_rejects_bad_explore_and_mean_rule():
+def test_simulate_bandits_rejects_bad_explore_and_mean_rule():
     values = np.zeros((1, 5, 2))
     with pytest.raises(ValueError, match=r"explore\(3\)=-1"):
-        simulate(values, explore=lambda i: -1.0 if i == 3 else 1.0)
+        simulate_bandits(values, explore=lambda i: -1.0 if i == 3 else 1.0)
     with pytest.raises(ValueError, match="mean_rule='typo'"):
-        simulate(values, mean_rule="typo")
+        simulate_bandits(values, mean_rule="typo")
 
 
-def test_simulate_prunes_like_line1():
+def test_simulate_bandits_prunes_like_line1():
     model = Cell().model()
     values = study.episodes(model, 50, [0, 1])
-    out = simulate(values, [6.4, 6.45], [6.42, 6.9], scale=1.0)  # h_0 < l_1: arm 0 removed
+    out = simulate_bandits(values, [6.4, 6.45], [6.42, 6.9], scale=1.0)  # h_0 < l_1: arm 0 removed
     assert out["active"].tolist() == [[False, True]] * 2 and np.all(out["arms"] == 1)
 
 
@@ -136,13 +136,13 @@ def test_bad_cell_raises_naming_the_value(kwargs, word):
 
 def test_bad_simulator_input_raises():
     with pytest.raises(ValueError, match="tie='x'"):
-        simulate(np.zeros((1, 5, 2)), tie="x")
+        simulate_bandits(np.zeros((1, 5, 2)), tie="x")
     with pytest.raises(ValueError, match="scale=-1"):
-        simulate(np.zeros((1, 5, 2)), scale=-1.0)
+        simulate_bandits(np.zeros((1, 5, 2)), scale=-1.0)
     with pytest.raises(ValueError, match="tie_draws"):
-        simulate(np.zeros((1, 5, 2)), tie="random")
+        simulate_bandits(np.zeros((1, 5, 2)), tie="random")
     with pytest.raises(ValueError, match="shape"):
-        simulate(np.zeros((5, 2)))
+        simulate_bandits(np.zeros((5, 2)))
     with pytest.raises(ValueError, match="share=1.5"):
         intersect.cautious_driver(Cell().model(), 0, 1.5)
 

@@ -178,12 +178,12 @@ def test_bad_inputs_are_named():
         transfer.run_trials(setup, 1, profiles.Config("ci", jobs=0))
 
 
-def test_smooth_settle_and_ci():
+def test_smooth_settling_episode_and_ci():
     r = np.array([[1.0, 3.0, 5.0, 7.0]])
     assert np.allclose(results.smooth(r, 2), [[1.0, 2.0, 4.0, 6.0]])
     at = np.array([10, 20, 30, 40, 50])
-    assert results.settle(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
-    assert results.settle(np.ones(5), at) == 10
+    assert results.settling_episode(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at) == 40
+    assert results.settling_episode(np.ones(5), at) == 10
     assert results.reach(np.array([0.0, 0.5, 0.9, 0.98, 1.0]), at, 0.9) == 30
     assert results.reach(np.zeros(5), at, 0.9) == 60  # never: E + M
     m, lo, hi = results.mean_ci([1.0, 2.0, 3.0])

@@ -12,7 +12,12 @@ module imports only from its own layer and the layers before it
 ``bandit``         Example 1's structural models; Algorithm 1 on many bandit runs
 ``racing``         the racing experiment of Sec. 4: environment to Fig. 2b
 ``studies``        beyond the paper: maps, the learner's ceiling, searches, errata
-``book``           figures, tables and the command line: in no cached stage's key
+``book``           figures, tables per chapter, words and number formats: in no cached
+                   stage's key
+``verify``         the committed results files: where they are, what made them, the
+                   reference check, one more draw judged, the README's block of claims
+``cli``            entry points: the command line, the chapter runner, the PDF printer,
+                   the headless browser
 =================  =====================================================================
 
 Importing the package changes nothing in the process: the entry points that run the

@@ -6,7 +6,7 @@ import tempfile
 
 import pytest
 
-from companion.book.browser import new_driver
+from companion.cli.browser import new_driver
 
 
 @pytest.fixture(scope="module")

@@ -1,11 +1,11 @@
-"""make pdf's printer (companion.book.pdf), on small pages: it waits for MathJax-free pages
+"""make pdf's printer (companion.cli.pdf), on small pages: it waits for MathJax-free pages
 and images, prints A4 pages, and gives up cleanly on a page that never becomes ready."""
 
 from __future__ import annotations
 
 import re
 
-from companion.book import pdf
+from companion.cli import pdf
 
 
 def _pages(data: bytes) -> int:

@@ -1,6 +1,6 @@
 """Algorithm 1's arm selection on many runs at once, with NumPy.
 
-:func:`simulate` is lines 1-8 of Algorithm 1 (Liu et al., 2021) as
+:func:`simulate_bandits` is lines 1-8 of Algorithm 1 (Liu et al., 2021) as
 :class:`companion.ucb.CausalUCB` runs them, on ``S`` runs side by side: the same
 floating-point operations in the same order, so it reproduces ``CausalUCB``'s arm
 sequences exactly (``tests/test_study.py``). The bandit chapters and the map of
@@ -42,7 +42,7 @@ def _argmax(columns: list[np.ndarray]) -> np.ndarray:
     return k
 
 
-def simulate(values: np.ndarray, lower=None, upper=None, scale: float = 1.0, tie: str = "mean",
+def simulate_bandits(values: np.ndarray, lower=None, upper=None, scale: float = 1.0, tie: str = "mean",
              tie_draws: np.ndarray | None = None, explore=log_explore,
              mean_rule: str = "running") -> dict[str, np.ndarray]:
     """Algorithm 1's arm selection (lines 1-8) on many runs at once.

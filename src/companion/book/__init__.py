@@ -1,1 +1,1 @@
-"""The book's presentation: figures, tables, the paper-beside-ours table, the reference check and the command line; no cached stage may import it."""
+"""The book's presentation: figures, the tables of each chapter (``book.tables``), the words of verdicts and the number formats (``book.formatting``); no cached stage may import it, nor the layers above it (``verify``, ``cli``)."""

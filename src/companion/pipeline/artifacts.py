@@ -44,7 +44,7 @@ from joblib import Parallel, delayed
 
 from companion import __version__
 from companion.pipeline import numerics, sources
-from companion.pipeline.layers import PRESENTATION
+from companion.pipeline.layers import LAYERS, PRESENTATION, layer_of
 
 T = TypeVar("T")
 MANIFEST = "MANIFEST.json"
@@ -374,7 +374,9 @@ def import_closure(name: str, root: Path = _SRC) -> list[str]:
 
 
 def _is_presentation(name: str) -> bool:
-    return name == PRESENTATION or name.startswith(PRESENTATION + ".") or name == "companion.__main__"
+    """The book's presentation and every layer above it (verification, entry points), which
+    import it; and the package's ``__main__``."""
+    return LAYERS[layer_of(name)] >= LAYERS[layer_of(PRESENTATION)] or name == "companion.__main__"
 
 
 @lru_cache(maxsize=None)

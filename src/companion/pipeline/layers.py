@@ -6,12 +6,14 @@ rank 0, so it can hold this table without importing anything above it.
 
 from __future__ import annotations
 
-LAYERS: dict[str, int] = {"pipeline": 0, "": 1, "bandit": 2, "racing": 2, "studies": 3, "book": 4}
+LAYERS: dict[str, int] = {"pipeline": 0, "": 1, "bandit": 2, "racing": 2, "studies": 3, "book": 4,
+                          "verify": 5, "cli": 6}
 """Layer (a subpackage; ``""`` for the modules at the package's root) -> its rank. A
 module may import from layers of lower rank and from its own layer, never from a
 layer of higher rank or from a sibling of equal rank."""
 PRESENTATION = "companion.book"
-"""The layer that draws and prints for the book: no cached stage may depend on it."""
+"""The layer that draws and prints for the book: no cached stage may depend on it (nor on
+the layers above it, ``verify`` and ``cli``, which import it)."""
 
 
 def layer_of(module: str) -> str:

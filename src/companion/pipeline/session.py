@@ -2,7 +2,7 @@
 
 Importing the package changes nothing in the process (no import hook, no nice value, no
 environment variable, no warnings filter). The command line (``python -m companion``),
-the chapter runner (``python -m companion.book.chapters``), the test session
+the chapter runner (``python -m companion.cli.chapters``), the test session
 (``conftest.py``) and each chapter's first cell call :func:`start` instead, as early as
 they can: before NumPy or PyTorch loads where the caller controls that.
 """

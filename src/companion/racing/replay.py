@@ -1,7 +1,7 @@
 """Frozen-arm replay: the bandit part of Algorithm 1 on the racing arms, without PPO.
 
 Each basis policy is frozen and its returns are recorded in both contexts
-(``transfer.reference``'s pools); a pull replays a recorded return of the episode's
+(``transfer.starts_and_pools``'s pools); a pull replays a recorded return of the episode's
 context. Thousands of trials then cost seconds, so questions about the bandit alone
 (the tie rule, the exploration scale, a long horizon) are answered on the real arms:
 :func:`sensitivity` (tie rule x scale) and :func:`deferred` (what the cap does over a

@@ -24,7 +24,7 @@ from companion.racing.ceiling import reference_line, references
 from companion.racing.oracle import load_oracle
 from companion.pipeline import profiles
 from companion.racing.replay import sensitivity
-from companion.racing.transfer import BUDGETS, METHODS, racing_setup, reference, run_trials
+from companion.racing.transfer import BUDGETS, METHODS, racing_setup, starts_and_pools, run_trials
 
 
 FOUND_TOL = 0.05
@@ -109,7 +109,7 @@ class TransferResult:
                 "regret": (self.oracle_value - r["returns"]).sum(axis=1),
                 "worse": (r["arms"] != self.best_arm).mean(axis=1) if method != "direct_imitation"
                 else np.full(self.trials, np.nan),
-                "settle": np.array([settle(c, self.eval_at) for c in r["evals"]]),
+                "settle": np.array([settling_episode(c, self.eval_at) for c in r["evals"]]),
                 "closure": (r["evals"][:, -1] - self.basis_values.max()) / self.gap
                 if self.gap > 0 else np.full(self.trials, np.nan)}
 
@@ -204,7 +204,7 @@ def collect(profile: str, trials: list[dict], eval_every: int, ref: dict, oracle
 
 
 def headline(t, result: TransferResult) -> dict:
-    """The headline numbers of one draw, as the reference file (:mod:`companion.book.reference`)
+    """The headline numbers of one draw, as the reference file (:mod:`companion.verify`)
     and the draws (:mod:`companion.studies.draws`) store them: Table 2 (a
     :class:`companion.racing.table2.Table2`), the oracle and start values, each method's
     statistics and every claim with all its fields."""
@@ -234,7 +234,7 @@ def run_experiment(config: profiles.Config, sensitivity_study: bool = True) -> T
     budget = config.budget(BUDGETS)
     setup = racing_setup(config)
     _, oracle_value = load_oracle(config)
-    ref = reference(setup, budget.pool_per_context)
+    ref = starts_and_pools(setup, budget.pool_per_context)
     line = reference_line(references(config))
     result = collect(config.profile, run_trials(setup, budget.trials, config),
                      setup.eval_every, ref, oracle_value, line)
@@ -256,7 +256,7 @@ def reach(curve: np.ndarray, at: np.ndarray, level: float) -> float:
     return float(at[hit[0]]) if len(hit) else float(at[-1] + (at[1] - at[0] if len(at) > 1 else at[0]))
 
 
-def settle(curve: np.ndarray, at: np.ndarray, tol: float = 0.05) -> float:
+def settling_episode(curve: np.ndarray, at: np.ndarray, tol: float = 0.05) -> float:
     """First checkpoint episode after which ``curve`` stays within ``tol`` of its final value."""
     far = np.flatnonzero(np.abs(curve - curve[-1]) > tol)
     return float(at[far[-1] + 1]) if len(far) else float(at[0])

@@ -103,9 +103,6 @@ class Setup:
     tie: str = "mean"
     scale: float = 1.0
     methods: tuple = METHODS
-    crn: bool = True
-    """common random numbers: arm k's learner and the bandit seeded by the trial alone, the
-    same for every method (:func:`trial_seeds`); False gives each method its own streams"""
     env_key: dict = field(default_factory=dict)
     """what identifies the environment (``artifacts.env_fingerprint``), if known"""
     seed: int = SEED
@@ -187,13 +184,7 @@ def method_arms(setup: Setup, method: str, env: gym.Env, trial: int) -> tuple[li
     its BC policy, seeded by :func:`trial_seeds` (the same for every method)."""
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not one of {METHODS}")
-    if setup.crn:
-        bandit_seed, arm_seeds, di_seed = trial_seeds(trial, len(setup.policies), setup.seed)
-    else:   # one stream per method, as before common random numbers were introduced
-        m = setup.methods.index(method)
-        n = 1 if method == "direct_imitation" else len(setup.policies)
-        s = np.random.SeedSequence([setup.seed, 1000 * trial + m]).generate_state(n + 1)
-        bandit_seed, arm_seeds, di_seed = int(s[0]), [int(x) for x in s[1:]], int(s[1])
+    bandit_seed, arm_seeds, di_seed = trial_seeds(trial, len(setup.policies), setup.seed)
     if method == "direct_imitation":
         states, seeds = [setup.direct_imitation], [di_seed]
     else:
@@ -320,7 +311,7 @@ def racing_setup(config: profiles.Config, **overrides) -> Setup:
                  **{"seed": config.offset(SEED), **overrides})
 
 
-def reference(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:
+def starts_and_pools(setup: Setup, pool_per_context: int) -> dict[str, np.ndarray]:
     """Start values of the basis policies and pi_DI on the evaluation seeds, and return pools.
 
     ``basis_values[k]``: mixed value of mu_k before any online episode (the same

@@ -12,16 +12,16 @@ from __future__ import annotations
 import numpy as np
 
 from companion.bandit.model import BanditModel
-from companion.bandit.batch import simulate
+from companion.bandit.batch import simulate_bandits
 from companion.studies.study import episodes, regret_curve
 
 
 def _runs(model: BanditModel, horizon: int, seeds, noise: float, bandit_kwargs: dict) -> dict:
     # Algorithm 1's arm selection as CausalUCB(n_arms, seed=s, **bandit_kwargs) makes it on
-    # seed s's episodes, all seeds at once (batch.simulate reproduces CausalUCB exactly)
+    # seed s's episodes, all seeds at once (batch.simulate_bandits reproduces CausalUCB exactly)
     if bandit_kwargs.get("tie") == "random":
         raise ValueError("tie='random' draws from CausalUCB's own generator: run CausalUCB itself")
-    return simulate(episodes(model, horizon, seeds, noise), **bandit_kwargs)
+    return simulate_bandits(episodes(model, horizon, seeds, noise), **bandit_kwargs)
 
 
 def final_regret(model: BanditModel, horizon: int, seeds, noise: float = 0.0, **bandit_kwargs) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from companion.bandit.model import BanditModel
-from companion.bandit.batch import simulate
+from companion.bandit.batch import simulate_bandits
 from companion.studies.study import (DATA_SEED, NOISE, Cell, StudyBudget, factors, Runs, data_bounds, ratio_interval,
                     regret_of, value_range, windows)
 
@@ -72,7 +72,7 @@ def grid_intersected(B: StudyBudget, shares=SHARES, scale: float = 144.0,
         disagree = lower > upper
         mid = (lower + upper) / 2
         lower, upper = np.where(disagree, mid, lower), np.where(disagree, mid, upper)
-        out = simulate(values, lower, upper, scale=scale, tie="mean")
+        out = simulate_bandits(values, lower, upper, scale=scale, tie="mean")
         alg = regret_of(model, out["arms"])
         est, lo, hi = ratio_interval(alg, ucb, B.boot)
         h = upper.mean(axis=0)

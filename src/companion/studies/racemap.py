@@ -205,7 +205,7 @@ def racing_setup_at(p: float, config: profiles.Config, **overrides) -> transfer.
 
 
 def replay_summary(setup: transfer.Setup, pools: np.ndarray, trials: int) -> dict:
-    """Algorithm 1 against plain UCB on frozen arms (``pools`` as ``transfer.reference``
+    """Algorithm 1 against plain UCB on frozen arms (``pools`` as ``transfer.starts_and_pools``
     gives them): per-trial worse-arm shares and regrets against the best frozen arm,
     and their paired differences Alg. 1 - UCB."""
     values = pools.mean(axis=2) @ np.asarray(setup.p_context)   # frozen arm k's mixed value
@@ -226,7 +226,7 @@ def replay_at(p: float, config: profiles.Config) -> dict:
               "code": artifacts.code_key(__name__)}
 
     def build(folder: Path) -> None:
-        pools = transfer.reference(setup, tb.pool_per_context)["pools"]
+        pools = transfer.starts_and_pools(setup, tb.pool_per_context)["pools"]
         r = replay_summary(setup, pools, trials)
         flat = {k: v for k, v in r.items() if not isinstance(v, dict)}
         flat |= {f"{k}/{m}": v for k in ("share", "regret") for m, v in r[k].items()}
@@ -251,7 +251,7 @@ def online(setup: transfer.Setup, pool_per_context: int, trials: int, config: pr
     trials of :func:`companion.racing.transfer.run_trials` (cached one per trial) and, per trial,
     the worse-arm share of Algorithm 1 less that of plain UCB (the best arm: the best
     basis policy at the start) and the final evaluation of each method."""
-    ref = transfer.reference(setup, pool_per_context)
+    ref = transfer.starts_and_pools(setup, pool_per_context)
     best = int(np.argmax(ref["basis_values"]))
     runs = transfer.run_trials(setup, trials, config)
     share = {m: np.array([(r[m]["arms"] != best).mean() for r in runs]) for m in ("causal_ucb", "ucb")}

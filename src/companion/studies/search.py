@@ -21,7 +21,7 @@ from companion.stats import mean_ci
 from companion.racing.finetune import Finetune
 from companion.racing.ceiling import reference_line, references
 from companion.pipeline import profiles
-from companion.racing.transfer import BUDGETS, SCHEME, STAGE, racing_setup, reference, run_trials
+from companion.racing.transfer import BUDGETS, SCHEME, STAGE, racing_setup, starts_and_pools, run_trials
 
 SCHEMES = {
     "sb3-defaults": Finetune(lr=3e-4, update_every=1, replay=1, epochs=10, minibatch=64, target_kl=None),
@@ -86,7 +86,7 @@ def finetune_search(config: profiles.Config, seeds: int | None = None, schemes: 
     """
     seeds = config.budget(SEEDS) if seeds is None else int(seeds)
     base = racing_setup(config)
-    ref = reference(base, config.budget(BUDGETS).pool_per_context)
+    ref = starts_and_pools(base, config.budget(BUDGETS).pool_per_context)
     _, line = reference_line(references(config))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])
@@ -140,7 +140,7 @@ def long_curves(config: profiles.Config) -> dict:
     ``halfway`` level between them."""
     lb = config.budget(LONG)
     base = racing_setup(config)
-    ref = reference(base, config.budget(BUDGETS).pool_per_context)
+    ref = starts_and_pools(base, config.budget(BUDGETS).pool_per_context)
     line_name, line = reference_line(references(config))
     best = int(np.argmax(ref["basis_values"]))
     start = float(ref["basis_values"][best])

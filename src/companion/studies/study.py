@@ -7,7 +7,7 @@ interval over seeds, as P(U), the expert's accuracy, the number of expert record
 the exploration scale, the tie rule, the bound (eq. (3) or eq. (4) of the paper) and
 the gap between the arms vary.
 
-Algorithm 1's arm selection runs on many seeds at once (:func:`companion.bandit.batch.simulate`,
+Algorithm 1's arm selection runs on many seeds at once (:func:`companion.bandit.batch.simulate_bandits`,
 exact to ``CausalUCB``). Each grid is one top-level function returning JSON-ready rows;
 :mod:`companion.studies.studymap` collects and caches them, :mod:`companion.studies.intersect` adds the
 intersected bounds.
@@ -28,7 +28,7 @@ from joblib import Parallel, delayed
 
 from companion.bandit.model import BanditModel, example1
 from companion.bounds import causal_bounds
-from companion.bandit.batch import simulate
+from companion.bandit.batch import simulate_bandits
 from companion.pipeline import profiles
 from companion.racing import env as racing
 from companion.ucb import TIE_RULES, cap_binds_until
@@ -199,7 +199,7 @@ class Runs:
     def ucb(self, model: BanditModel, scale: float) -> np.ndarray:
         key = (model.p_context.tobytes(), model.rewards.tobytes(), float(scale))
         if key not in self._ucb:
-            self._ucb[key] = regret_of(model, simulate(self.values(model), scale=scale)["arms"])
+            self._ucb[key] = regret_of(model, simulate_bandits(self.values(model), scale=scale)["arms"])
         return self._ucb[key]
 
 
@@ -227,7 +227,7 @@ def run_cell(cell: Cell, B: StudyBudget, runs: Runs | None = None) -> dict:
     values = runs.values(model)
     lower, upper = runs.bounds(model, n_rec, cell.bound)
     draws = tie_uniforms(runs.horizon, runs.seeds) if cell.tie == "random" else None
-    out = simulate(values, lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
+    out = simulate_bandits(values, lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
     alg, ucb = regret_of(model, out["arms"]), runs.ucb(model, cell.scale)
     est, lo, hi = ratio_interval(alg, ucb, B.boot)
     truth = model.interventional_means()
@@ -300,8 +300,8 @@ def regret_curves(cell: Cell, B: StudyBudget) -> dict[str, np.ndarray]:
     model = cell.model()
     lower, upper = runs.bounds(model, int(cell.n_records or B.records), cell.bound)
     draws = tie_uniforms(B.horizon, runs.seeds) if cell.tie == "random" else None
-    alg = simulate(runs.values(model), lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
-    ucb = simulate(runs.values(model), scale=cell.scale)
+    alg = simulate_bandits(runs.values(model), lower, upper, scale=cell.scale, tie=cell.tie, tie_draws=draws)
+    ucb = simulate_bandits(runs.values(model), scale=cell.scale)
     return {"Algorithm 1": regret_curve(model, alg["arms"]), "plain UCB": regret_curve(model, ucb["arms"])}
 
 

@@ -28,7 +28,7 @@ from companion.book import claims as claims_report
 from companion.racing import ceiling
 from companion.studies import draws, racemap, search, studymap
 from companion.pipeline import profiles, session
-from companion.book import reference
+from companion.verify import check, compare, files, provenance, readme
 from companion.book.plotting.transfer import plot_arm_choice, plot_sensitivity, plot_transfer
 
 
@@ -128,7 +128,7 @@ def cmd_draws(args) -> int:
         print(pd.DataFrame({n: {k: c[k] for k in ("estimate", "lo", "hi", "verdict", "holds_in", "draws_needed")}
                             for n, c in pooled["claims"].items()}).T)
     _write_json(args, {"profile": args.config.profile, "seeds": list(args.seeds), "draws": summaries,
-                       "pooled": pooled, "provenance": reference.provenance()})
+                       "pooled": pooled, "provenance": provenance.provenance()})
     return 0
 
 
@@ -210,7 +210,7 @@ def cmd_all(args) -> int:
 
 
 def cmd_check(args) -> int:
-    ok, diff = reference.check(args.config, update=args.update)
+    ok, diff = check.check(args.config, update=args.update)
     target = diff.attrs["reference"]
     if args.update:
         print(f"reference results written: {target}")
@@ -221,13 +221,13 @@ def cmd_check(args) -> int:
         print(diff if args.verbose or not ok else f"{len(diff)} results within tolerance of {target}")
         if not ok:
             print(f"\n{len(bad)} result(s) moved beyond tolerance of {target}:\n{bad}")
-            if args.config.seed == reference.BOOK_SEED:
+            if args.config.seed == compare.BOOK_SEED:
                 print(f"if the change is deliberate: python -m companion check --profile "
                       f"{args.config.profile} --update, and commit the file")
             else:
                 print("if the change is deliberate: make draws (it writes the draws file), "
                       "and commit the file")
-    stale = reference.stale(args.config)
+    stale = provenance.stale(args.config)
     for line in stale:   # one line a file; make book turns exit 3 into its closing line
         print(f"stale results file: {line}")
     _write_json(args, {"ok": ok, "mode": diff.attrs.get("mode", "exact"),
@@ -245,7 +245,7 @@ by other code (or cannot be read): ``make book`` still succeeds and names the fi
 
 
 def cmd_readme(args) -> int:
-    current = reference.sync_readme(check=args.check)
+    current = readme.sync_readme(check=args.check)
     _write_json(args, {"current": current})
     if args.check:
         print("README.md's claims are current" if current else
@@ -253,7 +253,7 @@ def cmd_readme(args) -> int:
               "run python -m companion readme")
         return 0 if current else 1
     print("README.md's claims " + ("were already current" if current else
-                                   f"rewritten from {reference.latest(profiles.Config('full'))}"))
+                                   f"rewritten from {files.latest(profiles.Config('full'))}"))
     return 0
 
 
@@ -308,7 +308,7 @@ def _check(args) -> None:
         args.profile = args.config.profile
     except ValueError as err:
         raise UserError(str(err)) from None
-    refused = reference.update_refused(args.config.seed) if args.stage == "check" and args.update else None
+    refused = check.update_refused(args.config.seed) if args.stage == "check" and args.update else None
     if refused:
         raise UserError(refused)
     if args.scheduler:

@@ -1,4 +1,4 @@
-"""Headless Chromium for the book: what prints the PDF (:mod:`companion.book.pdf`) and what
+"""Headless Chromium for the book: what prints the PDF (:mod:`companion.cli.pdf`) and what
 the browser tests read the built pages with."""
 
 from __future__ import annotations

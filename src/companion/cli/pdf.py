@@ -12,7 +12,7 @@ does not answer within 10 s, and laying out and printing the 140-page page on a 
 2-core machine can take longer (measured: one print in two failed that way under
 ``make book``'s load). Here every command waits up to :data:`WAIT` s.
 
-Usage: ``python -m companion.book.pdf SINGLEHTML_PAGE OUT.pdf``; exit code 0 on success.
+Usage: ``python -m companion.cli.pdf SINGLEHTML_PAGE OUT.pdf``; exit code 0 on success.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-from companion.book.browser import chromium_binary, chromium_env, chromium_flags
+from companion.cli.browser import chromium_binary, chromium_env, chromium_flags
 
 READY = """(() => {
 const math = !window.MathJax || !MathJax.startup || MathJax.startup.promise === undefined ? true
@@ -123,7 +123,7 @@ def _print(page: Path) -> bytes | None:
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 2:
-        print("usage: python -m companion.book.pdf SINGLEHTML_PAGE OUT.pdf", file=sys.stderr)
+        print("usage: python -m companion.cli.pdf SINGLEHTML_PAGE OUT.pdf", file=sys.stderr)
         return 2
     page, out = Path(args[0]).resolve(), Path(args[1])
     if not page.is_file():

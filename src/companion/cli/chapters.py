@@ -17,7 +17,7 @@ once every stage is built. A chapter that fails stops the script with its traceb
 exit code 1. It prints one line a chapter, with its seconds; the kernels run over IPC
 (:func:`over_ipc`), so ipykernel has no transport warning to add to them.
 
-    python -m companion.book.chapters --cache _build/.jupyter_cache --jobs 2
+    python -m companion.cli.chapters --cache _build/.jupyter_cache --jobs 2
 """
 
 from __future__ import annotations
