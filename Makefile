@@ -84,7 +84,7 @@ book: $(STAMP)
 draws: $(STAMP)
 	COMPANION_PROFILE=full COMPANION_PROGRESS=$$( [ -t 2 ] && echo 1 || echo 0 ) OMP_NUM_THREADS=1 \
 	  $(PY) -m companion draws --profile full --seeds 0 1 2 3 4 \
-	  --json "$$($(PY) -c 'from companion.studies import draws; print(draws.file("full"))')"
+	  --json "$$($(PY) -c 'from companion.pipeline.profiles import Config; from companion.studies import draws; print(draws.file(Config("full")))')"
 
 # One PDF of the whole book, offline: the single-page HTML of the same executed notebooks
 # (jupyter-cache), printed by headless Chromium. Sphinx writes the root page (book/intro) with

@@ -102,6 +102,33 @@ def test_a_reworded_docstring_rebuilds_nothing(tmp_path, baseline):
     assert rebuilt == set()
 
 
+def test_a_claims_words_and_the_papers_numbers_rebuild_nothing(tmp_path, baseline):
+    """Claims are keyed by identifiers; their sentences (book.claims.WORDS) and what the paper
+    printed (companion.paper) are in no stage's key."""
+    cache0, before = baseline
+    cache = tmp_path / "cache"
+    shutil.copytree(cache0, cache)
+    package = _copy(tmp_path)
+    _edit(package, "book/claims.py", '"final_vs_di": "beats direct imitation"', '"final_vs_di": "outdoes direct imitation"')
+    _edit(package, "paper.py", '"lower": (-0.89, -2.69)', '"lower": (-0.88, -2.69)')
+    _edit(package, "paper.py", "Alg. 1 needs fewer episodes than direct imitation", "Alg. 1 needs fewer episodes")
+    after = _run(package, cache)
+    assert {s for s in STAGES if after[s] != before[s]} == set()
+
+
+def _keyed_modules() -> list[str]:
+    """The modules that key a cached stage by code (they call ``artifacts.code_key``)."""
+    return [m for m in _modules() if m != "companion.pipeline.artifacts"
+            and "code_key(" in (SRC / Path(*m.split(".")[1:])).with_suffix(".py").read_text()]
+
+
+def test_no_cached_stage_imports_the_papers_printed_numbers():
+    keyed = _keyed_modules()
+    assert {"companion.racing.table2", "companion.racing.transfer", "companion.racing.experts"} <= set(keyed)
+    assert [m for m in keyed if "companion.paper" in artifacts.import_closure(m)] == []
+    assert "companion.paper" not in artifacts.code_key("companion.racing.results")
+
+
 def test_the_key_is_found_from_the_imports():
     closure = artifacts.import_closure("companion.racing.table2")
     assert {"companion.bounds", "companion.racing.basis", "companion.racing.experts", "companion.racing.env"} <= set(closure)

@@ -12,6 +12,7 @@ from scipy import stats
 
 from companion import stats as C
 from companion.book.claims import frame, summary
+from companion.book.claims import words as report_words
 from companion.stats import (Claim, adjust, halves, halves_agree, holm, mean_ci,
                               one_sample_claim, paired_claim, sign_flip, spread_claim,
                               swap_test, to_json, trials_needed, verdict, window_share)
@@ -243,10 +244,10 @@ def test_window_share():
 
 def family() -> list[Claim]:
     rng = np.random.default_rng(12)
-    return adjust([paired_claim("fewer episodes on the worse arm than plain UCB", "share(Alg. 1) - share(UCB)",
+    return adjust([paired_claim("worse_arm_vs_ucb", "share(Alg. 1) - share(UCB)",
                                 -0.1 + 0.05 * rng.normal(size=10), "<0", unit="share"),
-                   paired_claim("few trials", "d", rng.normal(size=5), "<0", test="sign-flip"),
-                   Claim("closes half the gap", "closure", ">0", math.nan, math.nan, math.nan,
+                   paired_claim("regret_vs_di", "d", rng.normal(size=5), "<0", test="sign-flip"),
+                   Claim("half_gap", "closure", ">0", math.nan, math.nan, math.nan,
                          math.nan, 0, "undefined: no gap", threshold=0.5)])
 
 
@@ -264,11 +265,11 @@ def test_to_json_round_trips_with_nan_and_inf_as_none():
 def test_frame_and_summary():
     claims = family()
     df = frame(claims)
-    assert list(df.index) == [c.name for c in claims]
+    assert list(df.index) == [report_words(c.name) for c in claims]   # the pages show the words
     assert {"effect", "95% interval", "verdict", "trials", "Holm p", "trials for 80% power"} <= set(df.columns)
     row = df.loc["fewer episodes on the worse arm than plain UCB"]
     assert row["verdict"] == "holds" and row["trials"] == "10" and row["effect"].endswith(" share")
-    assert df.loc["few trials", "95% interval"] == "[-inf, inf]"
+    assert df.loc["less regret than direct imitation", "95% interval"] == "[-inf, inf]"
     text = summary(claims)
     assert text.count("\n- ") == 2 and "*fewer episodes on the worse arm than plain UCB*: **holds**" in text
     assert "80% power" in text
@@ -361,8 +362,8 @@ def test_the_two_lists_print_apart_with_the_papers_words():
 def test_the_papers_words_a_claim_tests():
     from companion.book import claims as report
 
-    assert report.source("less variance than plain UCB") == "“enjoys the lowest training variance” (Sec. 4)"
-    assert report.source("closes half the gap") == report.MISSING == "—"   # a test of the book's own
+    assert report.source("spread_vs_ucb") == "“enjoys the lowest training variance” (Sec. 4)"
+    assert report.source("half_gap") == report.MISSING == "—"   # a test of the book's own
 
 
 def test_a_number_and_a_p_value_as_printed():
@@ -382,11 +383,11 @@ def test_worded_puts_the_papers_words_first_and_label_names_the_family():
     assert list(f.columns)[0] == "the paper's words"
     assert f.loc["fewer episodes on the worse arm than plain UCB", "the paper's words"] == \
         "“This reduces the number of times the suboptimal basis policy function is explored.” (Sec. 4)"
-    assert f.loc["few trials", "the paper's words"] == "—"
+    assert f.loc["less regret than direct imitation", "the paper's words"] == "—"
     own = [c for c in claims if c.name not in report.SOURCES]
     assert "the paper's words" not in report.worded(own, always=False)
     assert "the paper's words" in report.worded(own)
-    assert report.label("the book's own tests", own) == "The book's own tests (Holm over these 2)"
+    assert report.label("ours", own) == "The book's own tests (Holm over these 2)"
 
 
 def test_show_lists_displays_each_heading_then_its_table(monkeypatch):
@@ -396,7 +397,7 @@ def test_show_lists_displays_each_heading_then_its_table(monkeypatch):
 
     shown = []
     monkeypatch.setattr(IPython.display, "display", shown.append)
-    lists = {"the book's own tests": family()}
+    lists = {"ours": family()}
     report.show_lists(lists)
     assert len(shown) == 2 and shown[0].data == "**The book's own tests (Holm over these 3)**"
-    assert list(shown[1].data.index) == [c.name for c in family()]
+    assert list(shown[1].data.index) == [report.words(c.name) for c in family()]

@@ -4,6 +4,9 @@ other failures exit non-zero with the real message."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -183,3 +186,18 @@ def test_background_stages_run_in_a_child_and_a_failure_is_seen(monkeypatch):
         proc.join()
     # astuple(config) returns its fields; check_profile(config) raises: a Config is not a name
     assert [p.exitcode for p in done] == [0, 1]
+
+
+def test_every_python_snippet_of_the_makefile_runs():
+    """The Makefile's one-line ``$(PY) -c '...'`` snippets (e.g. make draws' file name) run
+    against the package as it is: a renamed function or a changed signature fails here,
+    not in a user's make draws."""
+    import re
+
+    makefile = (Path(__file__).resolve().parents[1] / "Makefile").read_text()
+    # the ones that print a value (the lab's settings writer edits a file: left out)
+    snippets = [c for c in re.findall(r"\$\(PY\) -c '([^'\n]+)'", makefile) if "print(" in c]
+    assert snippets, "no $(PY) -c snippet found in the Makefile: update this test"
+    for code in snippets:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, f"{code}\n{out.stderr[-2000:]}"

@@ -31,7 +31,7 @@ def _summary(seed: int, estimate: float, fp: dict, code: str = "c0") -> dict:
             "experts": {str(u): {"accepted": True, "runs_needed": 1, "own_track_return": 0.4,
                                  "reference": 0.45, "finish_rate": 1.0} for u in (0, 1)},
             "trap": {"experts": True, "clones": seed != 1},
-            "headline": {"table2": arms, "claims": {"less regret than direct imitation": claim}}}
+            "headline": {"table2": arms, "claims": {"regret_vs_di": claim}}}
 
 
 def _doc(summaries: list[dict], fp: dict, date: str = "2026-01-01") -> str:
@@ -91,20 +91,20 @@ def test_for_book_shows_another_machines_draws_of_this_code_beside_this_build(re
 def test_pooled_takes_the_draw_as_the_unit():
     summaries = [_summary(s, e, AMD) for s, e in enumerate((0.10, 0.12, 0.11, 0.13, 0.09))]
     p = draws.pooled(summaries)
-    c = p["claims"]["less regret than direct imitation"]
+    c = p["claims"]["regret_vs_di"]
     assert c["per_draw"] == [0.10, 0.12, 0.11, 0.13, 0.09]
     assert c["estimate"] == pytest.approx(0.11) and c["lo"] < 0.11 < c["hi"]
     assert c["verdict"] == "holds" and c["holds_in"] == 5
     assert p["trap"] == {"experts": 5, "clones": 4}
     # draws that disagree in sign establish nothing, whatever each draw's own verdict
     mixed = draws.pooled([_summary(s, e, AMD) for s, e in enumerate((0.10, -0.12, 0.11))])
-    assert mixed["claims"]["less regret than direct imitation"]["verdict"] == "not established"
+    assert mixed["claims"]["regret_vs_di"]["verdict"] == "not established"
 
 
 def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it():
     estimates = (0.10, -0.12, 0.11)
     doc = {"draws": [_summary(s, e, AMD) for s, e in enumerate(estimates)]}
-    c = draws.pooled(doc["draws"])["claims"]["less regret than direct imitation"]
+    c = draws.pooled(doc["draws"])["claims"]["regret_vs_di"]
     n = c["draws_needed"]
     # a list of one claim here, so its Bonferroni level is 5%
     assert n == stats.trials_needed(np.array(estimates)) > len(estimates)
@@ -116,7 +116,7 @@ def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it(
     assert draws.settle(dict(c, estimate=-0.03)) == ("refute", n)
     # a claim that holds over its draws is settled: nothing to say
     settled = {"draws": [_summary(s, e, AMD) for s, e in enumerate((0.10, 0.12, 0.11))]}
-    assert draws.settle(draws.pooled(settled["draws"])["claims"]["less regret than direct imitation"]) is None
+    assert draws.settle(draws.pooled(settled["draws"])["claims"]["regret_vs_di"]) is None
     assert "would establish" not in verify.readme.draws_block(settled)
 
 
@@ -176,7 +176,7 @@ def test_for_book_says_why_a_file_is_stale_or_missing(repo):
     # the same code, a number moved beyond nine digits: not this build's draw, and the
     # first differing number is named
     moved = copy.deepcopy(fresh)
-    moved["headline"]["claims"]["less regret than direct imitation"]["estimate"] += 1e-6
+    moved["headline"]["claims"]["regret_vs_di"]["estimate"] += 1e-6
     mine.write_text(_doc([moved, _summary(1, 0.2, AMD)], AMD))
     found = draws.for_book(profiles.Config("full"))
     assert found["source"] == "stale" and "estimate" in found["why"]
@@ -187,7 +187,7 @@ def test_for_book_takes_a_last_digit_difference_for_the_same_draw(repo):
     the same draw to nine digits is the same draw, and raw CPU flags do not matter."""
     folder, fresh = repo
     twin = copy.deepcopy(fresh)
-    twin["headline"]["claims"]["less regret than direct imitation"]["estimate"] *= 1 + 1e-14
+    twin["headline"]["claims"]["regret_vs_di"]["estimate"] *= 1 + 1e-14
     twin["numerics"] = dict(AMD, cpu_isa="avx512")   # an AMD CPU with AVX-512: MKL's path is AVX2
     (folder / "draws-full-AuthenticAMD-avx2.json").write_text(_doc([twin, _summary(1, 0.2, AMD)], AMD))
     found = draws.for_book(profiles.Config("full"))

@@ -23,7 +23,7 @@ def _doc():
             "table2": {"mu_0": {"E[V|mu_k]": 0.5, "l_k": -2.0}, "mu_1": {"E[V|mu_k]": 0.25, "l_k": -5.0}},
             "oracle_value": 0.3, "basis_values": [-0.1, 0.2],
             "transfer": {"causal_ucb: final return": {"value": 0.2, "half_width": 0.02}},
-            "claims": {"beats direct imitation": {"estimate": 0.25, "lo": 0.2, "hi": 0.3, "verdict": "holds"}}}
+            "claims": {"final_vs_di": {"estimate": 0.25, "lo": 0.2, "hi": 0.3, "verdict": "holds"}}}
 
 
 def test_identical_results_pass():
@@ -51,7 +51,7 @@ def _draw(shift: float, verdict: str = "holds") -> dict:
     d["oracle_value"] += shift
     d["basis_values"] = [v + shift for v in d["basis_values"]]
     d["transfer"]["causal_ucb: final return"]["value"] += shift
-    d["claims"]["beats direct imitation"].update(estimate=0.25 + shift, verdict=verdict)
+    d["claims"]["final_vs_di"].update(estimate=0.25 + shift, verdict=verdict)
     return d
 
 
@@ -73,19 +73,19 @@ def test_another_machine_is_one_more_draw(tmp_path):
     assert not verify.compare.judge({**broken, "numerics": ref["numerics"]}, ref, draws)["ok"].all()
     # a verdict none of the draws gave fails; not established never does
     flipped = copy.deepcopy(other)
-    flipped["claims"]["beats direct imitation"]["verdict"] = "refuted"
-    assert not verify.compare.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
-    flipped["claims"]["beats direct imitation"]["verdict"] = "not established"
-    assert verify.compare.judge(flipped, ref, draws).loc["claim 'beats direct imitation': verdict", "ok"]
+    flipped["claims"]["final_vs_di"]["verdict"] = "refuted"
+    assert not verify.compare.judge(flipped, ref, draws).loc["claim 'final_vs_di': verdict", "ok"]
+    flipped["claims"]["final_vs_di"]["verdict"] = "not established"
+    assert verify.compare.judge(flipped, ref, draws).loc["claim 'final_vs_di': verdict", "ok"]
     # without a draws file, another machine is held to the statistical noise alone
     assert verify.compare.judge(other, ref, tmp_path / "none.json").attrs["mode"].startswith("another machine, and no")
 
 
 def test_a_changed_verdict_fails():
     fresh = copy.deepcopy(_doc())
-    fresh["claims"]["beats direct imitation"]["verdict"] = "not established"
+    fresh["claims"]["final_vs_di"]["verdict"] = "not established"
     diff = verify.compare.compare(fresh, _doc())
-    assert not diff.loc["claim 'beats direct imitation': verdict", "ok"]
+    assert not diff.loc["claim 'final_vs_di': verdict", "ok"]
 
 
 def test_collect_reads_a_result():
@@ -121,8 +121,7 @@ def test_deferred_replay_on_stand_in_pools():
     pools = np.array([[[0.3, 0.1, 0.2], [-0.5, -0.6, -0.4]], [[0.4, 0.5, 0.3], [0.2, 0.1, 0.3]]])
     d = replay.deferred(setup, pools, trials=6, best_arm=1, episodes=100, window=10)
     assert d["causal_ucb"]["window_share"].shape == (6, 10) and d["ucb"]["cumulative"].shape == (6, 100)
-    assert {c.name for c in d["claims"]} == {f"{w} than plain UCB, {n} episodes" for n in (20, 100)
-                                              for w in ("fewer episodes on the worse arm", "less regret")}
+    assert {c.name for c in d["claims"]} == {f"{w}_vs_ucb@{n}" for n in (20, 100) for w in ("worse_arm", "regret")}
 
 
 def test_a_long_replay_starts_with_the_headline_runs():
@@ -142,7 +141,7 @@ def test_a_long_replay_starts_with_the_headline_runs():
     assert replay.trial_schedule(setup, 3, 7) == replay.trial_schedule(setup, 3, 50)[:7]
     d = replay.deferred(setup, pools, trials=6, best_arm=1, episodes=100, window=10)
     cell = {m: (short[m]["arms"] != 1).mean(axis=1) for m in short}
-    (claim,) = [c for c in d["claims"] if c.name.startswith("fewer episodes") and c.name.endswith(", 20 episodes")]
+    (claim,) = [c for c in d["claims"] if c.name == "worse_arm_vs_ucb@20"]
     assert np.isclose(claim.estimate, (cell["causal_ucb"] - cell["ucb"]).mean())
     for profile in ("ci", "full"):
         assert racemap.BUDGETS[profile].replay_trials == transfer.BUDGETS[profile].sensitivity_trials

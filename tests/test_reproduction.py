@@ -3,6 +3,7 @@
 import numpy as np
 
 from companion import paper
+from companion.book.claims import words
 from companion.book import reproduction
 from companion.racing import results, table2
 from standins import synthetic_result
@@ -50,13 +51,13 @@ def test_results_table_has_claims_with_intervals():
     table = reproduction.results_table(fake_table2(), res)
     lists = res.claim_lists()
     ours_n = len(lists[results.OURS])
-    claims = table.loc[f"Figure 2b, {results.PAPER} (ci, {res.trials} trials, Holm over these {len(paper.PAPER_CLAIMS)})"]
+    claims = table.loc[f"Figure 2b, the paper's claims about Fig. 2b (ci, {res.trials} trials, Holm over these {len(paper.PAPER_CLAIMS)})"]
     assert set(claims.index) == set(paper.PAPER_CLAIMS.values())
     verdicts = {c.name: c.verdict for c in res.claim_list()}
     for key, text in paper.PAPER_CLAIMS.items():
         assert claims.loc[text, "ours"] == verdicts[key]
     assert "[" in claims["uncertainty"].iloc[0]
     # the book's own tests are a list of their own, which the paper does not claim
-    own = table.loc[f"Figure 2b, {results.OURS} (ci, {res.trials} trials, Holm over these {ours_n})"]
-    assert set(own.index) == {c.name for c in lists[results.OURS]} and set(own["paper"]) == {"not claimed"}
+    own = table.loc[f"Figure 2b, the book's own tests (ci, {res.trials} trials, Holm over these {ours_n})"]
+    assert set(own.index) == {words(c.name) for c in lists[results.OURS]} and set(own["paper"]) == {"not claimed"}
     assert not set(own.index) & set(paper.PAPER_CLAIMS)

@@ -7,13 +7,14 @@ from companion.studies import readings
 
 
 def test_each_reading_beside_the_words_and_chapter_07s_verdict():
-    first = [Claim("fewer episodes than plain UCB", "d", "<0", -1.0, -3.0, 1.0, 0.4, 10, "paired t",
+    first = [Claim("found_vs_ucb", "d", "<0", -1.0, -3.0, 1.0, 0.4, 10, "paired t",
                    holm_p=0.8, verdict="not established", unit="episodes")]
     other = [Claim(readings.ARM_FOUND, "d", "<0", -3.0, -5.0, -1.0, 0.00001, 10, "paired t",
                    holm_p=0.00005, verdict="holds", unit="episodes")]
     frame = reading_tables.readings_frame(other, first, 10)
-    assert frame.index.name == "this draw (10 trials)" and list(frame.index) == [readings.ARM_FOUND]
-    row = frame.loc[readings.ARM_FOUND]
+    assert frame.index.name == "this draw (10 trials)" and list(frame.index) == [
+        "finds the best basis policy faster than plain UCB, per episode"]
+    row = frame.iloc[0]
     assert row["the paper's words"] == ("“finds the best basis policy function much faster than MAB without "
                                         "causal bounds” (Sec. 4)")
     assert row["chapter 07's reading"] == "fewer episodes than plain UCB: not established"

@@ -214,11 +214,11 @@ def test_result_table_claims_and_json():
     assert table.loc["causal_ucb", "share on worse arm"] == 0
     assert table.loc["ucb", "share on worse arm"] > 0.05
     verdicts = {c.name: c.verdict for c in res.claim_list()}
-    for name in ("fewer episodes on the worse arm than plain UCB", "beats direct imitation",
-                 "less variance than plain UCB", "improves on the best basis policy",
-                 "fewer episodes than direct imitation"):   # DI never gets there
+    for name in ("worse_arm_vs_ucb", "final_vs_di",
+                 "spread_vs_ucb", "gain_over_start",
+                 "found_vs_di"):   # DI never gets there
         assert verdicts[name] == "holds", name
-    assert verdicts["closes half the gap to the reference line"] == "holds"   # 0.4 + 0.1 reaches the line 0.5 (the oracle stands in)
+    assert verdicts["half_gap"] == "holds"   # 0.4 + 0.1 reaches the line 0.5 (the oracle stands in)
     assert res.halfway == 0.45 and np.isclose(res.found_level, 0.35)
     assert set(res.halves_agree()) == set(verdicts)
     ctx = res.by_context()
@@ -274,7 +274,7 @@ def test_closure_is_undefined_when_the_oracle_is_no_better():
     res = synthetic_result()
     res.oracle_value = 0.3          # below the best basis policy's 0.4: no room to close
     assert res.gap < 0 and np.isnan(res.per_trial("causal_ucb")["closure"]).all()
-    assert "closes half the gap to the reference line" not in {c.name for c in res.claim_list()}   # untestable
+    assert "half_gap" not in {c.name for c in res.claim_list()}   # untestable
 
 
 def test_transfer_frame_keeps_every_statistic():

@@ -19,11 +19,13 @@ PAPER_TRIALS = 10
 """Trials per curve of Figure 2b (its caption)."""
 
 PAPER_CLAIMS = {
-    "fewer episodes than plain UCB": "Alg. 1 finds the best basis policy much faster than UCB without bounds",
-    "fewer episodes than direct imitation": "Alg. 1 needs fewer episodes than direct imitation",
-    "less variance than plain UCB": "Alg. 1 has the lowest training variance (vs UCB)",
-    "less variance than direct imitation": "Alg. 1 has the lowest training variance (vs direct imitation)",
-    "beats direct imitation": "Alg. 1 improves the learner's policy faster than imitation learning",
-    "fewer episodes on the worse arm than plain UCB": "the caps cut the exploration of the worse basis policy",
+    "found_vs_ucb": "Alg. 1 finds the best basis policy much faster than UCB without bounds",
+    "found_vs_di": "Alg. 1 needs fewer episodes than direct imitation",
+    "spread_vs_ucb": "Alg. 1 has the lowest training variance (vs UCB)",
+    "spread_vs_di": "Alg. 1 has the lowest training variance (vs direct imitation)",
+    "final_vs_di": "Alg. 1 improves the learner's policy faster than imitation learning",
+    "worse_arm_vs_ucb": "the caps cut the exploration of the worse basis policy",
 }
-"""The claims the paper's text makes about Figure 2b (paraphrased), keyed by our claim names."""
+"""The claims the paper's text makes about Figure 2b (paraphrased), keyed by the claims'
+identifiers (``companion.racing.results.PAPER_IDS``). No cached stage imports this module:
+what the paper printed is set beside our results, never an input of them."""

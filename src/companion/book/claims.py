@@ -18,20 +18,60 @@ from companion.stats import Claim, adjusted
 MISSING = "—"
 """what a table or sentence shows for a value that does not exist (no effect to detect)"""
 
-SOURCES = {
-    "fewer episodes than plain UCB": ("Sec. 4", "finds the best basis policy function much faster than MAB "
-                                      "without causal bounds"),
-    "fewer episodes than direct imitation": ("Sec. 4", "can find the optimal policy within much fewer episodes "
-                                             "compared to the other two methods"),
-    "less variance than plain UCB": ("Sec. 4", "enjoys the lowest training variance"),
-    "less variance than direct imitation": ("Sec. 4", "enjoys the lowest training variance"),
-    "beats direct imitation": ("abstract", "improves the learner's policy faster compared to existing imitation "
-                               "learning methods"),
-    "fewer episodes on the worse arm than plain UCB": ("Sec. 4", "This reduces the number of times the "
-                                                       "suboptimal basis policy function is explored."),
+WORDS = {
+    "found_vs_ucb": "fewer episodes than plain UCB",
+    "found_vs_di": "fewer episodes than direct imitation",
+    "regret_vs_ucb": "less regret than plain UCB",
+    "regret_vs_di": "less regret than direct imitation",
+    "spread_vs_ucb": "less variance than plain UCB",
+    "spread_vs_di": "less variance than direct imitation",
+    "final_vs_di": "beats direct imitation",
+    "worse_arm_vs_ucb": "fewer episodes on the worse arm than plain UCB",
+    "gain_over_start": "improves on the best basis policy",
+    "half_gap": "closes half the gap to the reference line",
+    "arm_vs_ucb_per_episode": "finds the best basis policy faster than plain UCB, per episode",
+    "gain_vs_di": "improves faster than direct imitation, from its own start",
 }
-"""claim name -> (where, the words of :cite:`liu2021learning` that the claim tests), for
-every claim of the paper's list (``companion.racing.results.PAPER``)"""
+"""claim identifier -> the claim in the book's words: the one place a claim's sentence
+lives (the stages, the results files and the chapters' code know only the identifiers, so
+rewording a claim rebuilds nothing and breaks no stored result)"""
+
+LIST_WORDS = {"paper": "the paper's claims about Fig. 2b", "ours": "the book's own tests",
+              "readings": "another reading of the paper's speed claims"}
+"""list identifier (``companion.racing.results.FAMILIES``, ``companion.studies.readings.LIST``)
+-> its name on the pages"""
+
+SOURCES = {
+    "found_vs_ucb": ("Sec. 4", "finds the best basis policy function much faster than MAB "
+                               "without causal bounds"),
+    "found_vs_di": ("Sec. 4", "can find the optimal policy within much fewer episodes "
+                              "compared to the other two methods"),
+    "spread_vs_ucb": ("Sec. 4", "enjoys the lowest training variance"),
+    "spread_vs_di": ("Sec. 4", "enjoys the lowest training variance"),
+    "final_vs_di": ("abstract", "improves the learner's policy faster compared to existing imitation "
+                                "learning methods"),
+    "worse_arm_vs_ucb": ("Sec. 4", "This reduces the number of times the "
+                                   "suboptimal basis policy function is explored."),
+}
+"""claim identifier -> (where, the words of :cite:`liu2021learning` that the claim tests),
+for every claim of the paper's list (``companion.racing.results.PAPER_IDS``)"""
+
+
+def words(name: str) -> str:
+    """Claim ``name``'s sentence on the pages (:data:`WORDS`); an identifier with a horizon,
+    ``worse_arm_vs_ucb@300``, reads "..., 300 episodes". Raises ``KeyError`` naming an
+    identifier that has no words."""
+    base, _, horizon = name.partition("@")
+    if base not in WORDS:
+        raise KeyError(f"claim {name!r} has no words in companion.book.claims.WORDS")
+    return f"{WORDS[base]}, {horizon} episodes" if horizon else WORDS[base]
+
+
+def list_words(name: str) -> str:
+    """A list's name on the pages (:data:`LIST_WORDS`); ``KeyError`` naming an unknown one."""
+    if name not in LIST_WORDS:
+        raise KeyError(f"claim list {name!r} has no words in companion.book.claims.LIST_WORDS")
+    return LIST_WORDS[name]
 
 
 def source(name: str) -> str:
@@ -60,8 +100,8 @@ def p_relation(p: float) -> str:
 
 
 def frame(claims: Sequence[Claim]) -> pd.DataFrame:
-    """The claims as a DataFrame of strings (2-3 significant figures), index = claim name."""
-    rows = {c.name: {"statistic": c.statistic,
+    """The claims as a DataFrame of strings (2-3 significant figures), index = each claim's words (:func:`words`)."""
+    rows = {words(c.name): {"statistic": c.statistic,
                      "effect": f"{fmt(c.estimate)} {c.unit}".strip(),
                      "95% interval": f"[{fmt(c.lo)}, {fmt(c.hi)}]",
                      "verdict": c.verdict, "trials": str(c.trials), "Holm p": p_text(c.holm_p),
@@ -75,7 +115,7 @@ def worded(claims: Sequence[Claim], always: bool = True) -> pd.DataFrame:
     or only when the list quotes the paper)."""
     f = frame(claims)
     if always or any(c.name in SOURCES for c in claims):
-        f.insert(0, "the paper's words", [source(n) for n in f.index])
+        f.insert(0, "the paper's words", [source(c.name) for c in adjusted(claims)])
     return f
 
 
@@ -92,6 +132,7 @@ def lists_frame(lists: Mapping[str, Sequence[Claim]]) -> pd.DataFrame:
 
 def label(name: str, claims: Sequence[Claim]) -> str:
     """A list's heading: its name, capitalised, and the size of its Holm family."""
+    name = list_words(name)
     return f"{name[:1].upper() + name[1:]} (Holm over these {len(claims)})"
 
 
@@ -139,7 +180,7 @@ def summary(claims: Sequence[Claim]) -> str:
         vs = f" vs {fmt(c.threshold)}" if c.threshold else ""
         power = (f"~{fmt(c.trials_needed)} trials would detect it at 80% power"
                  if c.trials_needed is not None else "no effect to detect")
-        lines.append(f"- *{c.name}*: **{c.verdict}** (`{c.statistic}` = {fmt(c.estimate)}"
+        lines.append(f"- *{words(c.name)}*: **{c.verdict}** (`{c.statistic}` = {fmt(c.estimate)}"
                      f"{' ' + c.unit if c.unit else ''}{vs}, 95% interval [{fmt(c.lo)}, {fmt(c.hi)}], "
                      f"{c.trials} trials, Holm p {p_relation(c.holm_p)}; {power}).{said}")
     return "\n".join(lines)

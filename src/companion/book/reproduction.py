@@ -23,7 +23,7 @@ from companion.pipeline.layers import LAYERS, layer_of
 from companion.paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from companion.racing.results import run_experiment
 from companion.racing.table2 import table2 as build_table2
-from companion.book.claims import p_relation, source
+from companion.book.claims import list_words, p_relation, source, words
 from companion.book.formatting import arm
 from companion.book.tables.basis import PAPER_FIELDS
 
@@ -61,9 +61,9 @@ def claim_rows(result) -> list[dict]:
     rows = []
     for label, claims in lists.items():
         for c in claims:
-            rows.append({"result": f"Figure 2b, {label} ({result.profile}, {result.trials} trials, "
+            rows.append({"result": f"Figure 2b, {list_words(label)} ({result.profile}, {result.trials} trials, "
                                    f"Holm over these {len(claims)})",
-                         "quantity": PAPER_CLAIMS.get(c.name, c.name),
+                         "quantity": PAPER_CLAIMS.get(c.name, words(c.name)),
                          "paper": f"holds, by its words {source(c.name)}" if c.name in PAPER_CLAIMS
                          else "not claimed",
                          "ours": c.verdict, "difference": np.nan,

@@ -131,10 +131,10 @@ def deferred(setup: Setup, pools: np.ndarray, trials: int, best_arm: int, episod
     for horizon in (setup.episodes, episodes):
         share = {m: (runs[m]["arms"][:, :horizon] != best_arm).mean(axis=1) for m in runs}
         regret = {m: (best_value - runs[m]["returns"][:, :horizon]).sum(axis=1) for m in runs}
-        claims += [paired_claim(f"fewer episodes on the worse arm than plain UCB, {horizon} episodes",
+        claims += [paired_claim(f"worse_arm_vs_ucb@{horizon}",
                                 "share(Alg. 1) - share(UCB)", share["causal_ucb"] - share["ucb"], "<0",
                                 unit="share of episodes"),
-                   paired_claim(f"less regret than plain UCB, {horizon} episodes", "regret(Alg. 1) - regret(UCB)",
+                   paired_claim(f"regret_vs_ucb@{horizon}", "regret(Alg. 1) - regret(UCB)",
                                 regret["causal_ucb"] - regret["ucb"], "<0", unit="return × episodes")]
     out["claims"] = adjust(claims)
     return out

@@ -4,7 +4,7 @@
 random numbers), the oracle's value and the start values of the basis policies; it
 computes one number per trial for each statistic and tests the claims about Fig. 2b with
 :mod:`companion.stats` (three verdicts) in two lists, each Holm-corrected on its own
-(:data:`FAMILIES`): the paper's claims (the names of ``companion.paper.PAPER_CLAIMS``) and
+(:data:`FAMILIES`): the paper's claims (:data:`PAPER_IDS`) and
 the tests that the book adds.
 :func:`run_experiment` runs (or loads) the whole experiment at a profile's budgets.
 """
@@ -18,7 +18,6 @@ import pandas as pd
 
 from companion import stats as cl
 from companion.stats import mean_ci
-from companion.paper import PAPER_CLAIMS
 from companion.pipeline import numerics
 from companion.racing.ceiling import reference_line, references
 from companion.racing.oracle import load_oracle
@@ -29,14 +28,18 @@ from companion.racing.transfer import BUDGETS, METHODS, racing_setup, starts_and
 
 FOUND_TOL = 0.05
 """an output policy within this of the best basis policy's start value has "found" it"""
-PAPER, OURS = "the paper's claims about Fig. 2b", "the book's own tests"
+PAPER, OURS = "paper", "ours"
 FAMILIES = (PAPER, OURS)
-"""the two lists of claims; each is its own Holm family"""
+"""the two lists of claims, by their identifiers (the pages' words for them:
+``companion.book.claims.LIST_WORDS``); each is its own Holm family"""
+PAPER_IDS = ("found_vs_ucb", "found_vs_di", "spread_vs_ucb", "spread_vs_di", "final_vs_di", "worse_arm_vs_ucb")
+"""the claims that the paper's text makes about Fig. 2b, by identifier (the words of the
+paper each one tests: ``companion.book.claims.SOURCES``)"""
 
 
 def family(name: str) -> str:
     """The list a claim belongs to: :data:`PAPER` if the paper's text makes it, else :data:`OURS`."""
-    return PAPER if name in PAPER_CLAIMS else OURS
+    return PAPER if name in PAPER_IDS else OURS
 
 
 @dataclass
@@ -149,22 +152,22 @@ class TransferResult:
     def _claims(self, trials) -> list[cl.Claim]:
         s = {m: {k: v[trials] for k, v in self.per_trial(m).items()} for m in METHODS}
         a, out = s["causal_ucb"], []
-        for other, name, label in (("ucb", "UCB", "plain UCB"), ("direct_imitation", "DI", "direct imitation")):
-            out.append(cl.paired_claim(f"fewer episodes than {label}", f"found(Alg. 1) - found({name})",
+        for other, name, tag in (("ucb", "UCB", "ucb"), ("direct_imitation", "DI", "di")):
+            out.append(cl.paired_claim(f"found_vs_{tag}", f"found(Alg. 1) - found({name})",
                                        a["found"] - s[other]["found"], "<0", unit="episodes"))
-            out.append(cl.paired_claim(f"less regret than {label}", f"regret(Alg. 1) - regret({name})",
+            out.append(cl.paired_claim(f"regret_vs_{tag}", f"regret(Alg. 1) - regret({name})",
                                        a["regret"] - s[other]["regret"], "<0", unit="return × episodes"))
             curves = {m: smooth(self.runs[m]["returns"][trials], self.window) for m in ("causal_ucb", other)}
-            out.append(cl.spread_claim(f"less variance than {label}", f"variability(Alg. 1) - variability({name})",
+            out.append(cl.spread_claim(f"spread_vs_{tag}", f"variability(Alg. 1) - variability({name})",
                                        curves["causal_ucb"], curves[other], "<0", unit="return"))
-        out.append(cl.paired_claim("beats direct imitation", "final(Alg. 1) - final(DI)",
+        out.append(cl.paired_claim("final_vs_di", "final(Alg. 1) - final(DI)",
                                    a["final"] - s["direct_imitation"]["final"], ">0", unit="return"))
-        out.append(cl.paired_claim("fewer episodes on the worse arm than plain UCB", "share(Alg. 1) - share(UCB)",
+        out.append(cl.paired_claim("worse_arm_vs_ucb", "share(Alg. 1) - share(UCB)",
                                    a["worse"] - s["ucb"]["worse"], "<0", unit="share of episodes"))
-        out.append(cl.paired_claim("improves on the best basis policy", "final(Alg. 1) - best start value",
+        out.append(cl.paired_claim("gain_over_start", "final(Alg. 1) - best start value",
                                    a["final"] - self.basis_values.max(), ">0", unit="return"))
         if self.gap > 0:
-            out.append(cl.one_sample_claim("closes half the gap to the reference line", "closure fraction (against 0.5)",
+            out.append(cl.one_sample_claim("half_gap", "closure fraction (against 0.5)",
                                            a["closure"], ">0", threshold=0.5, unit="fraction of the gap"))
         return out
 

@@ -23,8 +23,7 @@ from joblib import Parallel, delayed
 from companion.pipeline import artifacts, profiles
 from companion.racing import experts
 from companion.racing.basis import BUDGETS, Basis, BasisBudget, basis_params, load_basis
-from companion.bounds import causal_bounds, empirical_summary, invert_lower_bounds
-from companion.paper import PAPER_TABLE2
+from companion.bounds import causal_bounds, empirical_summary
 from companion.racing.env import ENV_ID
 from companion.racing.rollout import simulate
 
@@ -153,28 +152,3 @@ def table2(config: profiles.Config, *, expert_budget=None, budget: BasisBudget |
     kw = {"budget": eb, "env_id": env_id}
     return artifacts.cached("table2", params, _build_table(config, b, bb, env_id, kw), _load_table,
                             verbose=False)
-
-
-def candidate_ranges(b: Basis, t: Table2) -> dict[str, tuple[float, float]]:
-    """The three candidate (V_l, V_u): from the reward rules (what Table 2 uses), from the
-    smallest and largest return in tau_D, and the V_l that the paper's printed Table 2
-    implies (with the reward rules' V_u)."""
-    _, vl_paper = invert_lower_bounds(PAPER_TABLE2["empirical_mean"], PAPER_TABLE2["lower"])
-    return {"reward rules (used in Table 2)": (t.v_min, t.v_max),
-            "data": (float(b.returns.min()), float(b.returns.max())),
-            "paper-implied V_l": (float(vl_paper), t.v_max)}
-
-
-def range_comparison(b: Basis, t: Table2, ranges: dict[str, tuple[float, float]] | None = None):
-    """Theorem 1's bounds under several choices of (V_l, V_u), and whether each choice's
-    eq. (3) bounds contain the simulated true values (default: :func:`candidate_ranges`)."""
-    import pandas as pd
-
-    ranges = candidate_ranges(b, t) if ranges is None else ranges
-    rows = {}
-    for name, (lo, hi) in ranges.items():
-        lower, upper3 = causal_bounds(b.labels, b.returns, lo, hi, b.k, expert_optimal=False)
-        rows[name] = {"V_l": lo, "V_u": hi, **{f"l_{k}": lower[k] for k in range(b.k)},
-                      **{f"h_{k} eq. (3)": upper3[k] for k in range(b.k)},
-                      "bounds hold": bool(np.all((lower <= t.true_value) & (t.true_value <= upper3)))}
-    return pd.DataFrame(rows).T.infer_objects().round(3)

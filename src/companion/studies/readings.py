@@ -29,21 +29,19 @@ from companion.racing.results import TransferResult
 from companion.racing.transfer import output_arm
 from companion.ucb import CausalUCB
 
-LIST = "another reading of the paper's speed claims"
-"""the Holm list of :func:`claims` (apart from chapter 07's two lists)"""
+LIST = "readings"
+"""the identifier of the Holm list of :func:`claims` (apart from chapter 07's two lists;
+its words on the pages: ``companion.book.claims.LIST_WORDS``)"""
 
-ARM_FOUND = "finds the best basis policy faster than plain UCB, per episode"
-GAIN = "improves faster than direct imitation, from its own start"
+ARM_FOUND = "arm_vs_ucb_per_episode"
+GAIN = "gain_vs_di"
 NAMES = (ARM_FOUND, GAIN)
+"""the two claims' identifiers (their words on the pages: ``companion.book.claims.WORDS``)"""
 KEYS = {ARM_FOUND: "arm", GAIN: "gain"}
 """each claim's short name in the chapters' glue keys"""
-QUOTES = {ARM_FOUND: ("finds the best basis policy function much faster than MAB without causal bounds",
-                      "Sec. 4"),
-          GAIN: ("improves the learner's policy faster compared to existing imitation learning methods",
-                 "abstract")}
-"""each claim's words in the paper and where they are"""
-FIRST_READING = {ARM_FOUND: "fewer episodes than plain UCB", GAIN: "beats direct imitation"}
-"""the claim of chapter 07 that reads the same words another way"""
+FIRST_READING = {ARM_FOUND: "found_vs_ucb", GAIN: "final_vs_di"}
+"""the claim of chapter 07 that reads the same words of the paper another way (the words:
+``companion.book.claims.SOURCES`` of that claim)"""
 
 
 def output_arms(arms, returns, n_arms: int) -> np.ndarray:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.book.claims import fmt, lists_summary
+from companion.book.claims import fmt, list_words, lists_summary, words
 from companion.book.tables import draws as draw_tables
 from companion.pipeline import profiles
 from companion.pipeline.artifacts import REPO
@@ -64,13 +64,15 @@ def draws_block(doc: dict) -> str:
 
     for label in FAMILIES:
         names = sorted(n for n in p["claims"] if family(n) == label)
-        lines += ["", f"{label[:1].upper() + label[1:]} (Holm over these {len(names)}):", ""]
+        heading = list_words(label)
+        lines += ["", f"{heading[:1].upper() + heading[1:]} (Holm over these {len(names)}):", ""]
         for name in names:
             c = p["claims"][name]
-            lines.append(f"- *{name}*: holds in {c['holds_in']} of {c['draws']} draws; {pooled_text(c)}")
+            lines.append(f"- *{words(name)}*: holds in {c['holds_in']} of {c['draws']} draws; {pooled_text(c)}")
     other = pooled_readings(doc["draws"])
     if other:
-        lines += ["", f"{readings.LIST[:1].upper() + readings.LIST[1:]}, a secondary analysis added "
+        heading = list_words(readings.LIST)
+        lines += ["", f"{heading[:1].upper() + heading[1:]}, a secondary analysis added "
                   f"after an independent recomputation (chapter 09, section 8; over the draws, chapter 11; Holm over these "
                   f"{len(other)}):", ""]
         book = next((d["readings"] for d in doc["draws"] if d["seed"] == BOOK_SEED), {})
@@ -79,7 +81,7 @@ def draws_block(doc: dict) -> str:
             here = (f"in the book's draw **{mine['verdict']}** ({fmt(mine['estimate'])} {c['unit']}, 95% "
                     f"interval [{fmt(mine['lo'])}, {fmt(mine['hi'])}], {mine['trials']} trials); "
                     if mine else "")
-            lines.append(f"- *{name}*: {here}over the draws it holds in {c['holds_in']} of {c['draws']} and is "
+            lines.append(f"- *{words(name)}*: {here}over the draws it holds in {c['holds_in']} of {c['draws']} and is "
                          f"refuted in {c['verdicts'].count('refuted')}; {pooled_text(c)}")
     return "\n".join(lines)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from companion.book.claims import words
 from companion.book.plotting import use_style
 
 
@@ -35,7 +36,7 @@ def plot_claims_by_draw(pooled: dict, names: list[str] | None = None):
             ax.plot(est / scale, y + dy, "o", ms=4, color=colors[d],
                     label=f"draw {pooled['seeds'][d]} and its 95% interval" if row == 0 else None)
     ax.axvline(0, color="black", lw=0.8)
-    ax.set_yticks(range(len(names)), [n for n in reversed(names)], fontsize=9)
+    ax.set_yticks(range(len(names)), [words(n) for n in reversed(names)], fontsize=9)
     ax.set_xlabel("effect less its threshold, divided by the row's largest magnitude")
     ax.grid(axis="y", visible=False)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.6 / len(names)), ncol=3, fontsize=9)

@@ -95,7 +95,7 @@ def table2_readings(t) -> pd.DataFrame:
 
 
 def range_frame(frame: pd.DataFrame) -> pd.DataFrame:
-    """``table2.range_comparison`` for reading: three significant figures, a yes/no column."""
+    """``companion.studies.ranges.range_comparison`` for reading: three significant figures, a yes/no column."""
     out = frame.copy()
     for col in out.columns:
         if out[col].dtype == bool or col == "bounds hold":

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from companion.book.claims import p_text
+from companion.book.claims import p_text, source, words
 from companion.book.formatting import interval
 
 
@@ -19,9 +19,8 @@ def readings_frame(other, first, trials: int) -> pd.DataFrame:
     rows = {}
     for c in other:
         f = firsts[readings.FIRST_READING[c.name]]
-        words, where = readings.QUOTES[c.name]
-        rows[c.name] = {"the paper's words": f"“{words}” ({where})",
-                        "chapter 07's reading": f"{f.name}: {f.verdict}",
+        rows[words(c.name)] = {"the paper's words": source(f.name),
+                        "chapter 07's reading": f"{words(f.name)}: {f.verdict}",
                         "this reading: effect [95%]": f"{interval(c.estimate, c.lo, c.hi)} {c.unit}".strip(),
                         "Holm p": p_text(c.holm_p), "verdict": c.verdict}
     return pd.DataFrame(rows).T.rename_axis(f"this draw ({trials} trials)")
