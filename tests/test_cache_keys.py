@@ -117,9 +117,16 @@ def test_a_claims_words_and_the_papers_numbers_rebuild_nothing(tmp_path, baselin
 
 
 def _keyed_modules() -> list[str]:
-    """The modules that key a cached stage by code (they call ``artifacts.code_key``)."""
-    return [m for m in _modules() if m != "companion.pipeline.artifacts"
-            and "code_key(" in (SRC / Path(*m.split(".")[1:])).with_suffix(".py").read_text()]
+    """The modules that key a cached stage by their code (``artifacts.code_key(__name__)``)
+    and those whose code a results file's digest covers (``draws.CODE_MODULES``)."""
+    def path(m: str) -> Path:
+        p = SRC.joinpath(*m.split(".")[1:])
+        return p / "__init__.py" if p.is_dir() else p.with_suffix(".py")
+
+    from companion.studies import draws
+
+    own = [m for m in _modules() if "code_key(__name__)" in path(m).read_text()]
+    return sorted({*own, *draws.CODE_MODULES})
 
 
 def test_no_cached_stage_imports_the_papers_printed_numbers():

@@ -668,8 +668,8 @@ def test_plot_claims_by_draw_scales_each_row_and_marks_every_draw():
     from companion.book.plotting import draws as pdraws
 
     pooled = {"draws": 3, "seeds": [0, 1, 2], "claims": {
-        "a": {"lo": -0.2, "hi": 0.6, "per_draw": [0.1, 0.2, 0.3], "within_draw": [(0.0, 0.2), (0.1, 0.3), (0.2, 0.4)]},
-        "b": {"lo": -40.0, "hi": -10.0, "per_draw": [-30.0, -20.0, -25.0],
+        "final_vs_di": {"lo": -0.2, "hi": 0.6, "per_draw": [0.1, 0.2, 0.3], "within_draw": [(0.0, 0.2), (0.1, 0.3), (0.2, 0.4)]},
+        "found_vs_ucb": {"lo": -40.0, "hi": -10.0, "per_draw": [-30.0, -20.0, -25.0],
               "within_draw": [(-35.0, -25.0), (-25.0, -15.0), (None, None)]}}}
     fig = pdraws.plot_claims_by_draw(pooled)
     ax = fig.axes[0]
@@ -677,6 +677,7 @@ def test_plot_claims_by_draw_scales_each_row_and_marks_every_draw():
     assert len(dots) == 6                                            # one per claim and draw
     xs = np.array([ln.get_xdata()[0] for ln in dots])
     assert np.all(np.abs(xs) <= 1.0 + 1e-12)                         # each row scaled by its largest magnitude
-    # row "b" is scaled by 40: its draws sit at -0.75, -0.5, -0.625
+    # row "found_vs_ucb" is scaled by 40: its draws sit at -0.75, -0.5, -0.625
     assert sorted(np.round(xs[xs < 0], 3)) == [-0.75, -0.625, -0.5]
-    assert [t.get_text() for t in ax.get_yticklabels()] == ["b", "a"] and ax.get_legend() is not None
+    # each row is labelled with the claim's words, not its identifier
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["fewer episodes than plain UCB", "beats direct imitation"] and ax.get_legend() is not None

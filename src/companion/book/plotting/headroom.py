@@ -118,6 +118,19 @@ def plot_ppo_curves(ax: Axes, curves: Mapping[str, Sequence], levels: Mapping[st
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, fontsize=10)
 
 
+def ppo_curves_figure(curves: Mapping[str, Sequence], line: float, halfway: float, best_basis: float) -> plt.Figure:
+    """Chapter 08's "What PPO steps buy": :func:`plot_ppo_curves` with three levels, the
+    reference ``line``, the level ``halfway`` to it and the ``best_basis`` policy's value,
+    the y-axis cut to the range where the levels are (from 0.2 below the lower of
+    ``best_basis`` and 0 to 0.05 above the line): a curve that starts far below enters
+    from the bottom."""
+    fig, ax = plt.subplots(figsize=(7.5, 3.6))
+    plot_ppo_curves(ax, curves, {"reference line": line, "halfway to the reference line": halfway,
+                                 "best basis policy": best_basis})
+    ax.set_ylim(min(best_basis, 0.0) - 0.2, line + 0.05)
+    return fig
+
+
 def plot_long_curves(ax: Axes, long: Mapping) -> None:
     """Line 6's long learning curves (:func:`companion.studies.search.long_curves`): each
     run thin, the mean over runs bold, with the start value, the halfway level and the

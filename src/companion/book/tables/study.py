@@ -1,14 +1,22 @@
 """Chapter 08's tables: the racing map, the intersected bounds, online against frozen arms,
-and the learner's headroom (the references, the halfway points and the long curves)."""
+and the learner's headroom (the references, the halfway points and the long curves); and
+the words and numbers its racing half glues into its prose (the ``*_words`` functions,
+each a dict glue name -> value that the chapter glues in a loop)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from companion.book.formatting import figures, interval
+from companion.book.formatting import figures, interval, listed, relation, sig
+
+if TYPE_CHECKING:
+    from companion.racing.basis import BasisBudget
+    from companion.racing.transfer import TransferBudget
+    from companion.studies.racemap import RaceMapBudget
 
 
 def intersected_frame(inter: pd.DataFrame) -> pd.DataFrame:
@@ -133,3 +141,145 @@ def long_sentences(long: dict, rows: dict[str, dict], horizon: int, schemes: dic
                      "the other." if split else
                      "Both schemes end on the same side of halfway, so this budget does not separate them."))
     return out
+
+
+def racing_map_words(p_grid: Sequence[float], online_p: Sequence[float], race: RaceMapBudget,
+                     headline: TransferBudget, basis: BasisBudget) -> dict[str, str]:
+    """What the racing map's introduction says of its budgets: the grid of P(U = 0)
+    (``race_grid``, "0.5, 0.7"), the map's episodes per track for E[V | do(mu_k)] and its
+    frozen-arm trials per P(U) (``race_table_n``, ``race_replay_n``, from ``race``), the
+    headline's Table 2 episodes and frozen-arm trials (``headline_table_n`` from ``basis``,
+    ``headline_replay_n`` from ``headline``), and where the online pipeline also runs
+    (``online_ps``, "P(U = 0) = 0.5 and P(U = 0) = 0.9")."""
+    return {"race_grid": ", ".join(f"{p:g}" for p in p_grid),
+            "race_table_n": f"{race.table_per_context:,}",
+            "race_replay_n": f"{race.replay_trials:,}",
+            "headline_table_n": f"{basis.n_eval_episodes:,}",
+            "headline_replay_n": f"{headline.sensitivity_trials:,}",
+            "online_ps": " and ".join(f"P(U = 0) = {q:g}" for q in online_p)}
+
+
+def trap_words(cross: Mapping, h: Sequence[float]) -> dict[str, str]:
+    """What chapter 08 says of the trap along P(U = 0), from
+    :func:`companion.studies.readout.trap_crossing`'s ``cross``: the crossing ``p_star``
+    (two decimals), the values with and without the trap (``trap_ps``, ``no_trap_ps``),
+    whether the near cells fall on the predicted side too (``near_text``); and the range of
+    the common cap ``h`` = E[V] over the map (``h_lo``, ``h_hi``, three decimals)."""
+    return {"p_star": f"{cross['p_star']:.2f}",
+            "trap_ps": listed(cross["trap_ps"]),
+            "no_trap_ps": listed(cross["no_trap_ps"]),
+            "near_text": ("every cell, the near ones included, falls on the side of p⋆ it predicts"
+                          if cross["near_ok"] else "a cell within 0.05 of p⋆ falls on the other side"),
+            "h_lo": f"{np.min(h):.3f}",
+            "h_hi": f"{np.max(h):.3f}"}
+
+
+def _signed(share: pd.DataFrame, p: float) -> str:
+    """``share``'s row ``p`` as "+0.012 [-0.034, +0.058]" (signs always shown)."""
+    return f"{share.loc[p, 'estimate']:+.3f} [{share.loc[p, 'lo']:+.3f}, {share.loc[p, 'hi']:+.3f}]"
+
+
+def frozen_arm_words(one: pd.DataFrame, effects: Mapping, regret_effects: Mapping) -> dict[str, str | int]:
+    """What chapter 08 says of Algorithm 1 on frozen arms across P(U = 0): ``one`` is
+    :func:`companion.studies.readout.worse_share_rows` (the worse-arm share, Alg. 1 less UCB,
+    per P(U = 0), with ``trap``, ``n`` trials and ``episodes``), ``effects`` and
+    ``regret_effects`` :func:`companion.studies.readout.clear_effects` of that share and of
+    the regret. Returns whether every clear gain falls where the trap holds
+    (``gain_trap_text``), the regret's clear gains and losses in a sentence
+    (``regret_text``), the trials and episodes per cell (``race_trials``,
+    ``race_episodes``, integers), the share's clear gains and losses (``gain_ps``,
+    ``loss_ps``), the share at the paper's P(U = 0) = 0.7 (``share07``) and at every cell
+    without the trap (``share_notrap``, "no such cell" if none)."""
+    share = one[["estimate", "lo", "hi"]]
+    gains, losses = (listed(regret_effects[k], "none") for k in ("gain_ps", "loss_ps"))
+    return {"gain_trap_text": ("Every clear gain falls where the trap holds" if effects["gains_at_trap"]
+                               else "Clear gains appear with and without the trap"),
+            "regret_text": ("In regret against the best frozen arm, Algorithm 1's is clearly "
+                            f"lower at P(U = 0) = {gains} and clearly higher at {losses}"),
+            "race_trials": int(one.n.iloc[0]),
+            "race_episodes": int(one.episodes.iloc[0]),
+            "gain_ps": listed(effects["gain_ps"]),
+            "loss_ps": listed(effects["loss_ps"]),
+            "share07": _signed(share, 0.7),
+            "share_notrap": "; ".join(f"{_signed(share, p)} at {p:g}" for p in share.index
+                                      if not one.loc[p, "trap"]) or "no such cell"}
+
+
+def worse_share_frame(one: pd.DataFrame) -> pd.DataFrame:
+    """The worse-arm share, Alg. 1 less UCB, with its 95% interval per P(U = 0)
+    (:func:`companion.studies.readout.worse_share_rows`), for reading (:func:`sig`)."""
+    return sig(one[["estimate", "lo", "hi"]]
+               .rename(columns={"estimate": "worse-arm share, Alg. 1 - UCB", "lo": "95% low", "hi": "95% high"})
+               .rename_axis("P(U = 0)"))
+
+
+def _place(a: Mapping, b: Mapping) -> str:
+    """Reference ``a``'s place beside ``b``, by their 95% intervals."""
+    return relation((a["lo"], a["hi"]), (b["lo"], b["hi"]), ("below", "above", "within the interval of"))
+
+
+def references_words(refs: Mapping[str, Mapping], line_name: str, context_aware: Collection[str],
+                     with_memory: str, *, oracle_07: float, oracle_07_n: int, clock_params: Mapping[str, float],
+                     bc_family: str, bc_start: float, bc_final: float) -> dict[str, str | int]:
+    """What chapter 08 says of the headroom references (``refs``:
+    :func:`companion.racing.ceiling.references`, each with ``value``, ``lo``, ``hi``,
+    ``U=0``, ``U=1``; among them ``"h, eq. (4)"``, ``"oracle (PPO, chapter 07)"``, the
+    wall follower, the speed clock and ``with_memory``, the driver with memory).
+
+    ``h_text``: eq. (4)'s argument says that with optimal experts no context-unaware
+    policy (no row but ``context_aware``) exceeds h; the sentence says whether one does.
+    Then the reference line (``line_name``, ``line_value`` with its interval), ``h_value``,
+    the oracle here (``oracle_ref``) and in chapter 07 (``oracle_07``, on ``oracle_07_n``
+    evaluation episodes per track, an integer), the three drivers' values with their
+    intervals (``wall_ref``, ``clock_ref``, ``mem_ref``) and per track, where each stands
+    beside another by their intervals ("below", "above", "within the interval of":
+    ``clock_vs_oracle``, ``wall_vs_oracle``, ``clock_vs_wall``, ``mem_vs_clock``), the
+    tuned clock's parameters (``clock_params``), and the driver cloned for the PPO
+    reference with its start and final values (``bc_family``, ``bc_start``, ``bc_final``)."""
+    h = refs["h, eq. (4)"]["value"]
+    mem, wall, clock = refs[with_memory], refs["driver, wall follower"], refs["driver, speed clock"]
+    orc = refs["oracle (PPO, chapter 07)"]
+    above_h = [k for k, v in refs.items() if k not in context_aware and v["value"] > h]
+    line = refs[line_name]
+    out: dict[str, str | int] = {
+        "h_text": ("No context-unaware reference exceeds h = {:.3f}, as the argument above "
+                   "requires".format(h) if not above_h else
+                   "Here {} exceed{} h = {:.3f}: this draw's experts are not optimal in their own "
+                   "tracks, so h is no bound (chapter 05 says whether they met the acceptance "
+                   "rule)".format(", ".join(above_h), "s" if len(above_h) == 1 else "", h)),
+        "line_name": line_name,
+        "line_value": f"{line['value']:.3f} [{line['lo']:.3f}, {line['hi']:.3f}]",
+        "h_value": f"{h:.3f}",
+        "oracle_ref": f"{orc['value']:.3f}",
+        "oracle_07": f"{oracle_07:.3f}",
+        "oracle_07_n": oracle_07_n}
+    for key, r in (("wall", wall), ("clock", clock), ("mem", mem)):
+        out[f"{key}_ref"] = interval(r["value"], r["lo"], r["hi"])
+    out |= {"clock_straight": f"{clock['U=0']:.3f}", "wall_straight": f"{wall['U=0']:.3f}",
+            "clock_curved": f"{clock['U=1']:.3f}", "wall_curved": f"{wall['U=1']:.3f}",
+            "clock_vs_oracle": _place(clock, orc), "wall_vs_oracle": _place(wall, orc),
+            "clock_vs_wall": _place(clock, wall), "mem_straight": f"{mem['U=0']:.3f}",
+            "mem_vs_clock": _place(mem, clock),
+            "clock_params": ", ".join(f"{k} = {v:g}" for k, v in clock_params.items()),
+            "bc_family": bc_family, "bc_start": f"{bc_start:.3f}", "bc_final": f"{bc_final:.3f}"}
+    return out
+
+
+def gap_words(closed: tuple[float, float, float], best_basis: float, online_steps: int,
+              fastest: str, record: Mapping, mean_length: float) -> dict[str, str]:
+    """What chapter 08 says of the gap that line 6 closes: the share closed with its 95%
+    interval (``closed``, :func:`companion.studies.readout.gap_closed`), the best basis
+    policy's start value (``best_basis``), the episodes per trial (``online_steps``), and
+    what the curve ``fastest`` to halfway takes (``half_text``; ``record`` is its
+    :func:`companion.studies.readout.fastest` record; a budget in episodes at
+    ``mean_length`` steps an episode when no curve gets there) to reach the level
+    ``half_level``."""
+    c_m, c_lo, c_hi = closed
+    return {"closed": f"{c_m:.2f} [{c_lo:.2f}, {c_hi:.2f}]",
+            "best_basis": f"{best_basis:.3f}",
+            "online_steps": f"{int(online_steps)}",
+            "half_text": (f"{record['steps']:,.0f} PPO steps, about {record['episodes']:,.0f} episodes ({fastest})"
+                          if record["reached"]
+                          else f"more than {record['budget']:,.0f} PPO steps, about "
+                               f"{record['budget'] / mean_length:,.0f} episodes: no curve here reaches it"),
+            "half_level": f"{record['level']:.3f}"}
