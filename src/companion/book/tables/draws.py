@@ -1,5 +1,7 @@
 """Chapter 11's tables and counts: the pipeline run again at other seeds, pooled over the
-draws (the experts, Table 2, the references, the claims and the other readings)."""
+draws (the experts, Table 2, the references, the claims and the other readings); and the
+words and numbers it glues into its prose (``readings_counts`` and the ``*_words``
+functions, each a dict glue name -> value that the chapter glues in a loop)."""
 
 from __future__ import annotations
 
@@ -7,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from companion.book.claims import list_words, words
-from companion.book.formatting import arm, figures, interval
+from companion.book.formatting import arm, figures, interval, listed
 from companion.racing.experts import TRACK_NAMES
 
 
@@ -133,3 +135,81 @@ def readings_counts(over: dict | None) -> dict[str, str]:
         out[f"r_{key}_refuted"] = f"{o['verdicts'].count('refuted')}" if o else "—"
         out[f"r_{key}_pooled"] = o["verdict"] if o else "not computed"
     return out
+
+
+DASH = "—"
+"""what a glued count says when there are no draws to show"""
+
+_TABLE2_NAMES = ("n_draws", "n_accepted", "trap_experts", "trap_clones", "trap_experts_accepted",
+                 "trap_clones_accepted", "close_to_paper", "most_variable", "observed_spread",
+                 "run_spread")
+
+
+def draws_table2_words(pooled: dict | None) -> dict[str, str | int]:
+    """What chapter 11 says of the experts and Table 2 over the draws, from
+    :func:`companion.studies.draws.pooled`'s ``pooled`` (None when there are no draws to
+    show: every value a dash). ``n_draws`` (an integer, as ``pooled`` gives it); the draws
+    whose experts both met the rule (``n_accepted``, "4 of 5"); per reading ``r`` of
+    :data:`companion.studies.draws.READINGS`, the draws where the trap holds
+    (``trap_<r>``) and the same among the accepted draws (``trap_<r>_accepted``); how
+    many of Table 2's simulated and observed values ("E[V" rows) have a median within 0.05
+    of the paper's (``close_to_paper``, "3 of 6"); the most variable of those with its
+    spread (``most_variable``); and the largest spread of the observed means
+    (``observed_spread``) and of the values when run (``run_spread``), three decimals."""
+    from companion.studies.draws import READINGS
+
+    if pooled is None:
+        return dict.fromkeys(_TABLE2_NAMES, DASH)
+    n = pooled["draws"]
+    out: dict[str, str | int] = {"n_draws": n, "n_accepted": f"{pooled['accepted']} of {n}"}
+    for r in READINGS:
+        out[f"trap_{r}"] = f"{pooled['trap'][r]} of {n}"
+        out[f"trap_{r}_accepted"] = f"{pooled['trap_with_accepted_experts'][r]} of {pooled['accepted']}"
+    mid = {k: v["median"] for k, v in pooled["table2"].items()}
+    paper = {k: v["paper"] for k, v in pooled["table2"].items()}
+    close = [k for k in mid if "E[V" in k and abs(mid[k] - paper[k]) <= 0.05]
+    out["close_to_paper"] = f"{len(close)} of {sum('E[V' in k for k in mid)}"
+    sd = {k: v["sd"] for k, v in pooled["table2"].items() if "E[V" in k}
+    top = max(sd, key=sd.get)
+    out["most_variable"] = f"{draws_table2_label(top)}, spread {sd[top]:.3f}"
+    out["observed_spread"] = f"{max(v for k, v in sd.items() if 'E[V|mu_k]' in k):.3f}"
+    out["run_spread"] = f"{max(v for k, v in sd.items() if 'do(' in k):.3f}"
+    return out
+
+
+_REFERENCE_NAMES = ("oracle_below", "line_names", "line_above", "warm_lost", "scratch_below", "line_values")
+WARM = "from the best basis policy"
+"""the oracle candidate that starts from the best basis policy (the other: "from scratch")"""
+
+
+def draws_references_words(summaries: list[dict] | None) -> dict[str, str]:
+    """What chapter 11 says of the references over the draws (``summaries``, one per draw,
+    as :func:`draws_references_frame` reads them; None when there are no draws to show:
+    every value a dash): the draws whose oracle ends no higher than the best basis policy
+    starts (``oracle_below``, "2 of 5 draws (pipeline seeds 1, 3)", the seeds only if
+    any), of those whose chosen oracle run is the one from that basis policy and ended
+    below its start (``warm_lost``, a count), the draws whose run from random weights
+    ends below the start (``scratch_below``, among the summaries that record the
+    candidates), the reference lines' names (``line_names``, quoted, sorted), the draws
+    where the line is above the oracle (``line_above``) and the line's values
+    (``line_values``: "the same value in every draw" or "values from 0.281 to 0.317")."""
+    if summaries is None:
+        return dict.fromkeys(_REFERENCE_NAMES, DASH)
+    h = [s["headline"] for s in summaries]
+    below = [s["seed"] for s, x in zip(summaries, h) if x["oracle_value"] <= max(x["basis_values"])]
+    lines = sorted({s["reference_line"]["name"] for s in summaries})
+    above = sum(s["reference_line"]["value"] > x["oracle_value"] for s, x in zip(summaries, h))
+    start = {s["seed"]: max(s["headline"]["basis_values"]) for s in summaries}
+    lost = [s["seed"] for s in summaries if s.get("oracle", {}).get("chosen") == WARM
+            and s["oracle"]["candidates"][WARM] < start[s["seed"]]]
+    scratch = [s["oracle"]["candidates"]["from scratch"] < start[s["seed"]]
+               for s in summaries if "oracle" in s]
+    values = {s["reference_line"]["value"] for s in summaries}
+    return {"oracle_below": f"{len(below)} of {len(summaries)} draws"
+                            + (f" (pipeline seeds {listed(below)})" if below else ""),
+            "line_names": ", ".join(f"“{n}”" for n in lines),
+            "line_above": f"{above} of {len(summaries)}",
+            "warm_lost": f"{len(lost)}",
+            "scratch_below": f"{sum(scratch)} of {len(scratch)}",
+            "line_values": ("the same value in every draw" if len(values) == 1 else
+                            f"values from {min(values):.3f} to {max(values):.3f}")}
