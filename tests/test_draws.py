@@ -110,8 +110,11 @@ def test_a_claim_not_established_over_draws_says_how_many_draws_would_settle_it(
     assert n == stats.trials_needed(np.array(estimates)) > len(estimates)
     assert draws.settle(c) == ("establish", n)   # the mean, 0.03, is on the claim's side
     row = draw_tables.draws_claims_frame(draws.pooled(doc["draws"])).iloc[0]
-    assert row["draws to settle it (80% power)"] == f"{int(n):,} draws to establish"
-    assert f"at this effect about {int(n):,} draws would establish it" in verify.readme.draws_block(doc)
+    # the size of a future study, said as such wherever it is shown, never as a verdict
+    assert row[draw_tables.FUTURE] == f"{int(n):,} draws to establish it"
+    assert "future study" in draw_tables.FUTURE and "not a verdict" in draw_tables.FUTURE
+    assert (f"the size of a future study, not a verdict: at this effect about {int(n):,} draws would "
+            "have 80% power to establish it") in verify.readme.draws_block(doc)
     # an effect on the other side of the claim's threshold would refute it
     assert draws.settle(dict(c, estimate=-0.03)) == ("refute", n)
     # a claim that holds over its draws is settled: nothing to say

@@ -2,7 +2,8 @@
 executed under each source of their draws with small fabricated files: the file of
 this build's numerics kind, another kind's, one made by other code, one that cannot be
 read, and none. Each run must execute without an error and say on the page what it
-shows and why (the computed source is the chapters' own nbval run).
+shows and why (the computed source is the chapters' own nbval run); and a file of this
+build's kind with one claim's per-draw sign flipped must make chapter 11's asserts fail.
 
 All runs share one kernel (each page's cells run from the top under each source, its
 first cell building the Config from the environment set just before), so the imports
@@ -34,7 +35,9 @@ EXPECTED = {"file": ("read from", "equals this build's"),
             "damaged": ("not shown", "cannot be read"),
             "missing": ("not shown", "no draws file")}
 """source -> words the chapter's sentence on its draws must hold"""
-RUNS = [("draws", s) for s in EXPECTED] + [("intro", "other machine"), ("intro", "missing")]
+RUNS = [("draws", s) for s in EXPECTED] + [("intro", "other machine"), ("intro", "missing"), ("draws", "broken")]
+"""the last: this build's file with one claim's sign flipped in a draw the build does not
+recompute (chapter 11's asserts must fail on it)"""
 
 
 def _write(folder: Path, name: str, summaries: list[dict]) -> None:
@@ -54,6 +57,11 @@ def fabricate(source: str, folder: Path, summaries: list[dict]) -> None:
         _write(folder, f"draws-ci-{numerics.kind(other[0]['numerics'])}.json", other)
     elif source == "stale":
         _write(folder, mine, [dict(s, code="0123456789abcdef") for s in summaries])
+    elif source == "broken":   # a per-draw sign flipped, at a seed this build does not recompute
+        broken = copy.deepcopy(summaries)
+        claim = next(s for s in broken if s["seed"] != CONFIG.seed)["headline"]["claims"]["final_vs_di"]
+        claim["estimate"] = -claim["estimate"]
+        _write(folder, mine, broken)
     elif source == "damaged":
         (folder / mine).write_text('{"draws": [ this is not JSON')
     # missing: nothing
@@ -87,8 +95,11 @@ def executed(tmp_path_factory) -> dict:
             setup = new_code_cell(f"import os; os.environ.update({env!r}); os.chdir({str(PAGES[page].parent)!r})")
             client.execute_cell(setup, 0)
             cells = [c for c in jupytext.read(PAGES[page]).cells if c.cell_type == "code"]
-            for j, cell in enumerate(cells):
-                client.execute_cell(cell, j + 1)
+            try:
+                for j, cell in enumerate(cells):
+                    client.execute_cell(cell, j + 1)
+            except nbclient.exceptions.CellExecutionError as e:   # kept for the test to read
+                cells = (cells[:j + 1], e)
             out[page, source] = cells
     return out
 
@@ -109,3 +120,13 @@ def test_the_draws_chapter_says_what_it_shows_under_each_source(source, executed
 def test_the_landing_page_builds_with_or_without_the_draws(source, executed):
     text = _glued(executed["intro", source], "trap_draws")
     assert ("chapter 11" in text) == (source == "missing"), text
+
+
+def test_a_draws_file_with_a_sign_flipped_fails_the_chapters_asserts(executed):
+    """The chapter pools the file's draws anew, so only a check of each draw against its
+    own interval (companion.studies.draws.check_pooled) can see the flipped sign."""
+    found = executed["draws", "broken"]
+    assert isinstance(found, tuple), "chapter 11 ran to its end on a broken draws file"
+    cells, error = found
+    assert "draws.check_pooled(" in cells[-1].source
+    assert "final_vs_di" in str(error) and "outside its own interval" in str(error)

@@ -8,6 +8,8 @@ import json
 import numpy as np
 import pytest
 
+from companion.book.claims import words
+
 from companion.studies import errata
 import companion.verify.check
 from companion import verify
@@ -190,7 +192,7 @@ def test_the_readme_block_is_rewritten_from_the_reference(tmp_path):
     assert verify.readme.sync_readme(readme=readme, reference=tmp_path / "ref.json") is False
     text = readme.read_text()
     assert text.startswith("intro\n") and text.endswith("rest\n") and "STALE-BLOCK" not in text
-    assert f"*{name}*: **{ref['claims'][name]['verdict']}**" in text
+    assert f"*{words(name)}*: **{ref['claims'][name]['verdict']}**" in text   # the claim's words, not its id
     assert verify.readme.sync_readme(check=True, readme=readme, reference=tmp_path / "ref.json")
     readme.write_text("no block here\n")
     with pytest.raises(ValueError, match="must hold the claims block once"):

@@ -52,10 +52,17 @@ def test_the_references_of_every_draw():
 
 def test_the_other_readings_counted_for_the_glue():
     over = {readings.ARM_FOUND: {"holds_in": 2, "draws": 5, "verdict": "not established",
-                                 "verdicts": ["holds", "refuted", "refuted", "holds", "not established"]},
-            readings.GAIN: {"holds_in": 0, "draws": 5, "verdict": "refuted", "verdicts": ["refuted"] * 5}}
+                                 "verdicts": ["holds", "refuted", "refuted", "holds", "not established"],
+                                 "between_sd": 0.1234, "i2": 0.842, "se_draws": 5},
+            readings.GAIN: {"holds_in": 0, "draws": 5, "verdict": "refuted", "verdicts": ["refuted"] * 5,
+                            "between_sd": 0.02, "i2": None, "se_draws": 1}}
     counts = draw_tables.readings_counts(over)
-    assert counts == {"r_arm_holds": "2 of 5", "r_arm_refuted": "2", "r_arm_pooled": "not established",
-                      "r_gain_holds": "0 of 5", "r_gain_refuted": "5", "r_gain_pooled": "refuted"}
+    assert counts == {"r_arm_holds": "2 of 5", "r_arm_unsettled": "1", "r_arm_refuted": "2",
+                      "r_arm_pooled": "not established", "r_arm_spread": "sd 0.123 between draws, I² 84%",
+                      "r_gain_holds": "0 of 5", "r_gain_unsettled": "0", "r_gain_refuted": "5",
+                      "r_gain_pooled": "refuted",
+                      "r_gain_spread": "sd 0.02 between draws, no I² with 1 of 5 draws having a "
+                                       "within-draw standard error"}
     missing = draw_tables.readings_counts(None)
     assert missing["r_arm_holds"] == "—" and missing["r_gain_pooled"] == "not computed"
+    assert missing["r_arm_unsettled"] == missing["r_gain_spread"] == "—"

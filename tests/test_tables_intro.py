@@ -35,21 +35,30 @@ def _claim(name, verdict="holds"):
 
 
 def test_the_claim_words_give_verdict_effect_and_count_over_draws():
-    pooled = {"claims": {"a": {"holds_in": 3, "draws": 3, "verdict": "holds"},
-                         "b": {"holds_in": 0, "draws": 3, "verdict": "not established", "draws_needed": 40.2,
-                               "estimate": 0.1, "side": ">0"},
-                         "c": {"holds_in": 1, "draws": 3, "verdict": "not established", "draws_needed": 5000,
-                               "estimate": -0.1, "side": ">0"}}}
+    spread = {"between_sd": 0.0512, "i2": 0.9, "se_draws": 3}
+    pooled = {"claims": {"a": {"holds_in": 3, "unsettled_in": 0, "refuted_in": 0, "draws": 3, "verdict": "holds",
+                               **spread},
+                         "b": {"holds_in": 0, "unsettled_in": 1, "refuted_in": 2, "draws": 3,
+                               "verdict": "not established", "draws_needed": 40.2, "estimate": 0.1, "side": ">0",
+                               **spread, "i2": None, "se_draws": 1},
+                         "c": {"holds_in": 1, "unsettled_in": 1, "refuted_in": 1, "draws": 3,
+                               "verdict": "not established", "draws_needed": 5000, "estimate": -0.1, "side": ">0",
+                               **spread, "se_draws": 2, "i2": 0.0}}}
     claims = [_claim("a"), _claim("b", "not established"), _claim("c", "not established")]
     said = intro_tables.claim_words(claims, pooled, {"x": "a", "y": "b", "z": "c"})
     assert said == {"x_verdict": "holds", "x_effect": "0.203 [0.0894, 0.316]",
-                    "x_draws": "over the draws it holds in 3 of 3; pooled over them, holds",
+                    "x_draws": "over the draws it holds in 3, not established in 0, refuted in 0 of 3 draws "
+                               "(sd 0.0512 between draws, I² 90%); pooled over them, holds",
                     "y_verdict": "not established", "y_effect": "0.203 [0.0894, 0.316]",
-                    "y_draws": "over the draws it holds in 0 of 3; pooled over them, not established, "
-                               "and about 40 draws would establish it",
+                    "y_draws": "over the draws it holds in 0, not established in 1, refuted in 2 of 3 draws "
+                               "(sd 0.0512 between draws, no I² with 1 of 3 draws having a within-draw "
+                               "standard error); pooled over them, not established; the size of a future study, "
+                               "not a verdict: about 40 draws would have 80% power to establish it",
                     "z_verdict": "not established", "z_effect": "0.203 [0.0894, 0.316]",
-                    "z_draws": "over the draws it holds in 1 of 3; pooled over them, not established, "
-                               "and more than 1,000 draws would refute it"}
+                    "z_draws": "over the draws it holds in 1, not established in 1, refuted in 1 of 3 draws "
+                               "(sd 0.0512 between draws, I² 0% over the 2 of 3 draws with a within-draw "
+                               "standard error); pooled over them, not established; the size of a future "
+                               "study, not a verdict: more than 1,000 draws would have 80% power to refute it"}
     none = intro_tables.claim_words(claims, None, {"x": "a"})
     assert none["x_draws"] == "its count over draws is in chapter 11 once `make draws` has run"
 
@@ -66,10 +75,13 @@ def test_the_reading_words_give_each_verdict_and_its_counts():
     said = intro_tables.reading_words(other, None)
     assert said["r_arm"] == "refuted" and said["r_gain"] == "holds"
     assert said["r_arm_holds"] == "—" and said["r_gain_pooled"] == "not computed"
-    over = {name: {"holds_in": 2, "draws": 5, "verdicts": ["holds", "refuted", "refuted"], "verdict": "holds"}
+    over = {name: {"holds_in": 2, "draws": 5, "verdicts": ["holds", "refuted", "refuted", "not established"],
+                   "verdict": "holds", "between_sd": 0.5, "i2": 0.25, "se_draws": 5}
             for name in readings.KEYS}
     said = intro_tables.reading_words(other, over)
-    assert (said["r_arm_holds"], said["r_arm_refuted"], said["r_arm_pooled"]) == ("2 of 5", "2", "holds")
+    assert (said["r_arm_holds"], said["r_arm_unsettled"], said["r_arm_refuted"], said["r_arm_pooled"]) == (
+        "2 of 5", "1", "2", "holds")
+    assert said["r_gain_spread"] == "sd 0.5 between draws, I² 25%"
     assert list(said)[:2] == ["r_arm", "r_gain"]
 
 

@@ -125,7 +125,8 @@ def cmd_draws(args) -> int:
               f"experts accepted {e['0']['accepted']} / {e['1']['accepted']} after "
               f"{e['0']['runs_needed']} / {e['1']['runs_needed']} run(s)")
     with pd.option_context("display.width", 200, "display.max_colwidth", 60):
-        print(pd.DataFrame({n: {k: c[k] for k in ("estimate", "lo", "hi", "verdict", "holds_in", "draws_needed")}
+        print(pd.DataFrame({n: {k: c[k] for k in ("estimate", "lo", "hi", "verdict", "holds_in", "unsettled_in",
+                                                  "refuted_in", "draws_needed")}
                             for n, c in pooled["claims"].items()}).T)
     _write_json(args, {"profile": args.config.profile, "seeds": list(args.seeds), "draws": summaries,
                        "pooled": pooled, "provenance": provenance.provenance()})

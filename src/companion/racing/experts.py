@@ -43,7 +43,9 @@ from companion.racing.rollout import episode_seed, run, simulate, task_gamma
 class ExpertBudget:
     """What the expert stage spends under one profile, and the rule that accepts an expert.
 
-    An expert is accepted on its own track alone, by a rule fixed before any run: it
+    An expert is accepted on its own track alone (the rule was added after the seed-0
+    headline results had been read, when a crawling expert was found; it reads nothing
+    downstream, and the draws at other pipeline seeds test it out of sample): it
     finishes at least ``min_finish_rate`` of ``eval_episodes`` episodes, and its mean
     return there is at most ``margin`` below the track's reference, the best scripted
     driver that knows the track (:func:`track_references`). PPO runs are trained with

@@ -13,8 +13,16 @@ claim (its mean over its trials, the estimate it reports), and the pooled test i
 one-sample t test of those numbers against the claim's threshold (the summary-statistics
 approach to trials nested in draws), by the same rules as within a draw
 (:func:`companion.stats.one_sample_claim`, then :func:`companion.stats.adjust`: Holm over
-the claims, through statsmodels' ``multipletests``); the count of draws in which a claim
-holds on its own trials is given beside it.
+the claims, through statsmodels' ``multipletests``); the counts of draws in which a claim
+holds, is not established and is refuted on its own trials are given beside it.
+
+Beside that verdict, and not in place of it, each pooled claim carries the spread between
+draws (:func:`heterogeneity`): the standard deviation of the draws' estimates, Higgins'
+I-squared (the share of that spread beyond what each draw's own trials can tell, from each
+draw's within-draw standard error, :func:`within_se`) and a DerSimonian-Laird
+random-effects estimate with its interval (statsmodels' ``combine_effects``).
+:func:`check_pooled` recomputes every pooled number from the draws by another route, so
+that the chapter's asserts fail on a pooled block or draws file that does not add up.
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import stats as sps
+from statsmodels.stats.meta_analysis import combine_effects
 
 from companion import stats
 from companion.paper import PAPER_TABLE2
@@ -279,21 +289,77 @@ def pool_claims(per: dict[str, list[dict]], list_of, alpha: float = stats.ALPHA)
     """Each claim of ``per`` (name -> its JSON form in every draw) pooled with the draw as
     the unit, Holm within the lists that ``list_of(name)`` names: estimate, 95% t interval
     over draws, p, Holm p, verdict, the per-draw estimates, intervals and verdicts, the
-    draws in which it holds, and ``draws_needed`` (:func:`_draws_needed`)."""
+    draws in which it holds, is not established and is refuted (``holds_in``,
+    ``unsettled_in``, ``refuted_in``), each draw's within-draw standard error
+    (``within_se``, :func:`within_se`), the spread between draws (the keys of
+    :data:`HETEROGENEITY`, :func:`heterogeneity`), and ``draws_needed``, the size of a
+    future study (:func:`_draws_needed`; not a verdict)."""
     over = [_over_draws(name, cs[0], np.array([c["estimate"] for c in cs], float)) for name, cs in per.items()]
     lists = list(dict.fromkeys(list_of(name) for name in per))
     tested = [c for f in lists for c in stats.adjust([c for c in over if list_of(c.name) == f], alpha)]
     claims = {}
     for c in tested:
         cs = per[c.name]
+        verdicts = [x["verdict"] for x in cs]
+        ses = [within_se(x) for x in cs]
         claims[c.name] = {"list": list_of(c.name), "statistic": c.statistic, "unit": c.unit, "side": c.side,
                           "threshold": c.threshold, "estimate": c.estimate, "lo": c.lo, "hi": c.hi,
                           "p_value": c.p_value, "holm_p": c.holm_p, "verdict": c.verdict, "draws": len(cs),
                           "per_draw": [x["estimate"] for x in cs], "within_draw": [(x["lo"], x["hi"]) for x in cs],
-                          "verdicts": [x["verdict"] for x in cs], "holds_in": sum(x["verdict"] == "holds" for x in cs),
+                          "verdicts": verdicts, "holds_in": verdicts.count("holds"),
+                          "unsettled_in": verdicts.count("not established"), "refuted_in": verdicts.count("refuted"),
+                          "within_se": ses, **heterogeneity([x["estimate"] for x in cs], ses, alpha),
                           "draws_needed": _draws_needed([x["estimate"] for x in cs], c.threshold,
                                                         alpha / sum(list_of(m) == list_of(c.name) for m in per))}
     return claims
+
+
+def within_se(claim: dict, level: float = 0.95) -> float | None:
+    """The within-draw standard error of one draw's estimate (a claim's JSON form in that
+    draw: ``lo``, ``hi``, ``trials``), from its ``level`` interval: (hi - lo) / (2 t), t the
+    Student quantile at trials - 1 degrees of freedom. Exact for the t intervals (paired and
+    one-sample t, and the spread claims' t interval); for a sign-flip interval it is the
+    standard error of the t interval of the same width. None where there is none to take:
+    an interval unbounded or missing (None, as JSON writes an infinite bound), of no width
+    (every trial the same difference), or fewer than two trials."""
+    lo, hi, n = claim.get("lo"), claim.get("hi"), claim.get("trials") or 0
+    if lo is None or hi is None or n < 2 or not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return None
+    return float((hi - lo) / (2 * sps.t.ppf(0.5 + level / 2, n - 1)))
+
+
+HETEROGENEITY = ("between_sd", "se_draws", "q", "i2", "tau2", "re_estimate", "re_lo", "re_hi")
+"""the keys :func:`heterogeneity` adds to each pooled claim"""
+
+
+def heterogeneity(estimates: Sequence[float], ses: Sequence[float | None], alpha: float = stats.ALPHA) -> dict:
+    """How far the draws disagree, from each draw's estimate and within-draw standard error
+    (:func:`within_se`; None where it has none): ``between_sd``, the standard deviation of
+    the estimates over all draws (None for one draw); and over the ``se_draws`` draws with a
+    standard error, Cochran's ``q``, Higgins' ``i2`` = max(0, (Q - df) / Q), the
+    DerSimonian-Laird between-draw variance ``tau2`` (truncated at 0) and the random-effects
+    estimate ``re_estimate`` with its normal ``1 - alpha`` interval (``re_lo``, ``re_hi``),
+    through statsmodels' ``combine_effects(method_re="dl")``; these None with fewer than two
+    such draws. A secondary reading beside the verdict over draws, which stays the one-sample
+    t over the draws' estimates."""
+    x = np.asarray(estimates, float)
+    out = dict.fromkeys(HETEROGENEITY)
+    out["between_sd"] = float(x.std(ddof=1)) if len(x) > 1 else None
+    keep = [i for i, se in enumerate(ses) if se is not None and se > 0]
+    out["se_draws"] = len(keep)
+    if len(keep) < 2:
+        return out
+    eff, var = x[keep], np.asarray([ses[i] for i in keep], float) ** 2
+    with np.errstate(invalid="ignore"):   # a negative tau2 leaves statsmodels' RE columns NaN
+        r = combine_effects(eff, var, method_re="dl", use_t=False, alpha=alpha)
+        fe, re = r.conf_int(alpha=alpha, use_t=False)[:2]
+    q = float(r.q)
+    negative = r.tau2 <= 0   # statsmodels does not truncate DL's moment estimate at 0: then RE is FE
+    out |= {"q": q, "i2": max(0.0, (q - (len(keep) - 1)) / q) if q > 0 else 0.0,
+            "tau2": 0.0 if negative else float(r.tau2),
+            "re_estimate": float(r.mean_effect_fe if negative else r.mean_effect_re),
+            "re_lo": float((fe if negative else re)[0]), "re_hi": float((fe if negative else re)[1])}
+    return out
 
 
 def pooled_readings(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict[str, dict] | None:
@@ -311,9 +377,12 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
     draws, beside the paper's), the trap's count, the experts' acceptance, and every claim
     pooled with the draw as the unit (estimate, 95% t interval over draws, Holm-adjusted
     p within its list of :data:`companion.racing.results.FAMILIES`, verdict:
-    :func:`companion.stats.adjust`) with the number of draws in which it holds on its own
-    and ``draws_needed``, the draws at which the test over draws detects the observed
-    effect with 80% power at its list's Bonferroni level (:func:`_draws_needed`)."""
+    :func:`companion.stats.adjust`) with the numbers of draws in which it holds, is not
+    established and is refuted on its own, the spread between draws (I-squared and a
+    DerSimonian-Laird estimate beside the verdict, :func:`heterogeneity`), and
+    ``draws_needed``, the size of a future study: the draws at which the test over draws
+    would detect the observed effect with 80% power at its list's Bonferroni level
+    (:func:`_draws_needed`)."""
     if not summaries:
         raise ValueError("no draws to pool")
     n = len(summaries)
@@ -337,3 +406,128 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
                                            for r in READINGS},
             "accepted": sum(all(e["accepted"] for e in s["experts"].values()) for s in summaries),
             "claims": claims}
+
+
+def _close(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return math.isclose(float(a), float(b), rel_tol=1e-7, abs_tol=1e-12) or (math.isnan(a) and math.isnan(b))
+
+
+def _holm(p: dict[str, float]) -> dict[str, float]:
+    """Holm's adjusted p-values by hand: the i-th smallest of m times (m - i), made
+    non-decreasing in that order and capped at 1."""
+    out, top = {}, 0.0
+    for i, (name, v) in enumerate(sorted(p.items(), key=lambda kv: kv[1])):
+        top = max(top, min(1.0, (len(p) - i) * v))
+        out[name] = top
+    return out
+
+
+def _check_draw(name: str, seed, c: dict) -> None:
+    """One draw's claim against itself: its estimate inside its own interval, its verdict on
+    the side its estimate lies."""
+    est, lo, hi, t = c["estimate"], c.get("lo"), c.get("hi"), c.get("threshold", 0.0)
+    tol = 1e-9 * max(1.0, abs(est))
+    if (lo is not None and est < lo - tol) or (hi is not None and est > hi + tol):
+        raise AssertionError(f"{name}, draw {seed}: its estimate {est} lies outside its own interval [{lo}, {hi}]")
+    on_side = (est < t) if c["side"] == "<0" else (est > t)
+    if c["verdict"] not in stats.VERDICTS or (c["verdict"] == "holds" and not on_side) or (
+            c["verdict"] == "refuted" and (on_side or est == t)):
+        raise AssertionError(f"{name}, draw {seed}: verdict {c['verdict']!r} with estimate {est} "
+                             f"(side {c['side']} of {t})")
+
+
+def check_claims(claims: dict[str, dict], per: dict[str, list[dict]], seeds: Sequence,
+                 alpha: float = stats.ALPHA) -> None:
+    """Claims pooled over draws (:func:`pool_claims`'s ``claims``) against the draws' own
+    claims ``per`` (name -> its JSON form in each draw, in the order of ``seeds``), every
+    number recomputed by another route: each draw's estimate inside its own interval and
+    its verdict on its estimate's side; the per-draw estimates and verdicts and the three
+    counts; the pooled mean and its 95% interval (scipy's t quantile), its p (scipy's
+    ``ttest_1samp``), Holm by hand within each list and the verdict that follows; the
+    between-draw sd, and I-squared and the DerSimonian-Laird estimate and interval by
+    their formulas (not statsmodels). Raises AssertionError naming the first that fails."""
+    if set(claims) != set(per):
+        raise AssertionError(f"pooled claims {sorted(claims)} are not the draws' {sorted(per)}")
+    p = {}
+    for name, c in claims.items():
+        cs = per[name]
+        for seed, x in zip(seeds, cs):
+            _check_draw(name, seed, x)
+        x = np.array([d["estimate"] for d in cs], float)
+        verdicts = [d["verdict"] for d in cs]
+        counts = {k: verdicts.count(v) for k, v in (("holds_in", "holds"), ("unsettled_in", "not established"),
+                                                    ("refuted_in", "refuted"))}
+        found = {k: c.get(k) for k in counts} | {"draws": c["draws"], "verdicts": c["verdicts"]}
+        if found != counts | {"draws": len(cs), "verdicts": verdicts} or not np.allclose(c["per_draw"], x):
+            raise AssertionError(f"{name}: pooled per-draw numbers {found}, {c['per_draw']} are not the "
+                                 f"draws' {counts}, {x.tolist()}")
+        if len(x) > 1:
+            sd = float(x.std(ddof=1))
+            half = sps.t.ppf(0.975, len(x) - 1) * sd / math.sqrt(len(x))
+            want = {"estimate": x.mean(), "lo": x.mean() - half, "hi": x.mean() + half, "between_sd": sd}
+            bad = {k: (c[k], v) for k, v in want.items() if not _close(c[k], v)}
+            if bad:
+                raise AssertionError(f"{name}: pooled (found, recomputed) {bad}")
+            t = c.get("threshold", 0.0)   # no spread: p is 1 at the threshold, else 0 (as stats does)
+            p[name] = float(sps.ttest_1samp(x, t).pvalue) if sd > 0 else (1.0 if x.mean() == t else 0.0)
+        _check_heterogeneity(name, c, cs, alpha)
+    lists = {c["list"] for c in claims.values()}
+    for f in lists:
+        for name, hp in _holm({n: v for n, v in p.items() if claims[n]["list"] == f}).items():
+            c = claims[name]
+            t = c.get("threshold", 0.0)
+            on_side = (c["estimate"] < t) == (c["side"] == "<0")
+            want = ("not established" if hp >= alpha or c["estimate"] == t else
+                    "holds" if on_side else "refuted")
+            if not _close(c["holm_p"], hp) or c["verdict"] != want:
+                raise AssertionError(f"{name}: Holm p {c['holm_p']} and verdict {c['verdict']!r}, "
+                                     f"recomputed {hp} and {want!r}")
+
+
+def _check_heterogeneity(name: str, c: dict, cs: list[dict], alpha: float) -> None:
+    """I-squared and DerSimonian-Laird by their formulas, from each draw's interval."""
+    pairs = []
+    for d in cs:
+        lo, hi, n = d.get("lo"), d.get("hi"), d.get("trials") or 0
+        if lo is not None and hi is not None and n >= 2 and math.isfinite(hi - lo) and hi > lo:
+            pairs.append((d["estimate"], ((hi - lo) / (2 * sps.t.ppf(0.975, n - 1))) ** 2))
+    if c.get("se_draws") != len(pairs):
+        raise AssertionError(f"{name}: {c.get('se_draws')} draws with a standard error, recomputed {len(pairs)}")
+    if len(pairs) < 2:
+        return
+    x, v = np.array(pairs).T
+    w = 1 / v
+    q = float(np.sum(w * (x - np.sum(w * x) / w.sum()) ** 2))
+    tau2 = max(0.0, (q - (len(x) - 1)) / (w.sum() - np.sum(w**2) / w.sum()))
+    ws = 1 / (v + tau2)
+    m, half = np.sum(ws * x) / ws.sum(), sps.norm.ppf(1 - alpha / 2) / math.sqrt(ws.sum())
+    want = {"q": q, "i2": max(0.0, (q - len(x) + 1) / q) if q > 0 else 0.0, "tau2": tau2,
+            "re_estimate": m, "re_lo": m - half, "re_hi": m + half}
+    bad = {k: (c[k], val) for k, val in want.items() if not _close(c[k], val)}
+    if bad:
+        raise AssertionError(f"{name}: heterogeneity (found, recomputed) {bad}")
+
+
+def by_draw(summaries: Sequence[dict], part: str = "headline") -> dict[str, list[dict]]:
+    """Each claim's JSON form in every draw, name -> list in the summaries' order: the
+    headline claims (``part="headline"``) or the other readings (``"readings"``)."""
+    get = (lambda s: s["headline"]["claims"]) if part == "headline" else (lambda s: s[part])
+    return {name: [get(s)[name] for s in summaries] for name in get(summaries[0])}
+
+
+def check_pooled(pooled_: dict, summaries: Sequence[dict], alpha: float = stats.ALPHA) -> None:
+    """:func:`pooled`'s block against the draws it pools (:func:`check_claims` on its
+    claims, and its seeds, draw count and the trap's counts recomputed), and the other
+    readings' pooled claims (:func:`pooled_readings`) where the summaries have them.
+    Raises AssertionError naming what does not add up."""
+    seeds = [s["seed"] for s in summaries]
+    trap_ = {r: sum(bool(s["trap"][r]) for s in summaries) for r in READINGS}
+    if pooled_["seeds"] != seeds or pooled_["draws"] != len(summaries) or pooled_["trap"] != trap_:
+        raise AssertionError(f"pooled seeds {pooled_['seeds']}, draws {pooled_['draws']}, trap {pooled_['trap']}; "
+                             f"the draws give {seeds}, {len(summaries)}, {trap_}")
+    check_claims(pooled_["claims"], by_draw(summaries), seeds, alpha)
+    over = pooled_readings(summaries, alpha)
+    if over is not None:
+        check_claims(over, by_draw(summaries, "readings"), seeds, alpha)

@@ -41,14 +41,18 @@ def _settle(c: dict) -> str:
     s = settle(c)
     if s is None:
         return ""
-    return f"; at this effect {draw_tables.draws_count(s[1])} would {s[0]} it with 80% power"
+    return (f"; the size of a future study, not a verdict: at this effect {draw_tables.draws_count(s[1])} "
+            f"would have 80% power to {s[0]} it")
 
 
 def draws_block(doc: dict) -> str:
     """The README's summary of the draws (``results/draws-full-<machine>.json``): the trap's count and,
-    per claim, the draws in which it holds and its verdict pooled over them (pooled anew
-    from the file's draws, :func:`companion.studies.draws.pooled`, so the block follows
-    the pooling code)."""
+    per claim, the draws in which it holds, is not established and is refuted
+    (:func:`companion.book.tables.draws.counts_text`), the spread between draws
+    (:func:`companion.book.tables.draws.spread_text`), its verdict pooled over them with
+    the random-effects estimate beside it, and for a claim not established the size of a
+    future study (pooled anew from the file's draws, :func:`companion.studies.draws.pooled`,
+    so the block follows the pooling code)."""
     from companion.studies import readings
     from companion.studies.draws import pooled, pooled_readings
 
@@ -57,10 +61,13 @@ def draws_block(doc: dict) -> str:
              f"{', '.join(map(str, p['seeds']))}; chapter 11), with both experts accepted in "
              f"{p['accepted']}: the paper's trap holds in {p['trap']['experts']} in the experts' reading and "
              f"in {p['trap']['clones']} in the clones'. Each claim pooled with the draw as the unit "
-             "(one-sample t over the draws' estimates, Holm within each list):"]
+             "(one-sample t over the draws' estimates, Holm within each list), with the spread between "
+             "draws (sd of their estimates; I², the share of it beyond the draws' own intervals) and a "
+             "DerSimonian-Laird random-effects estimate beside it:"]
     def pooled_text(c: dict) -> str:
+        re = draw_tables.random_effects_text(c)
         return (f"pooled **{c['verdict']}** ({fmt(c['estimate'])} {c['unit']}, 95% interval over draws "
-                f"[{fmt(c['lo'])}, {fmt(c['hi'])}]{_settle(c)}).")
+                f"[{fmt(c['lo'])}, {fmt(c['hi'])}]; random effects {re}{_settle(c)}).")
 
     for label in FAMILIES:
         names = sorted(n for n in p["claims"] if family(n) == label)
@@ -68,7 +75,8 @@ def draws_block(doc: dict) -> str:
         lines += ["", f"{heading[:1].upper() + heading[1:]} (Holm over these {len(names)}):", ""]
         for name in names:
             c = p["claims"][name]
-            lines.append(f"- *{words(name)}*: holds in {c['holds_in']} of {c['draws']} draws; {pooled_text(c)}")
+            lines.append(f"- *{words(name)}*: {draw_tables.counts_text(c)}; {draw_tables.spread_text(c)}; "
+                         f"{pooled_text(c)}")
     other = pooled_readings(doc["draws"])
     if other:
         heading = list_words(readings.LIST)
@@ -81,8 +89,8 @@ def draws_block(doc: dict) -> str:
             here = (f"in the book's draw **{mine['verdict']}** ({fmt(mine['estimate'])} {c['unit']}, 95% "
                     f"interval [{fmt(mine['lo'])}, {fmt(mine['hi'])}], {mine['trials']} trials); "
                     if mine else "")
-            lines.append(f"- *{words(name)}*: {here}over the draws it holds in {c['holds_in']} of {c['draws']} and is "
-                         f"refuted in {c['verdicts'].count('refuted')}; {pooled_text(c)}")
+            lines.append(f"- *{words(name)}*: {here}over the draws it {draw_tables.counts_text(c)}; "
+                         f"{draw_tables.spread_text(c)}; {pooled_text(c)}")
     return "\n".join(lines)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -41,4 +43,74 @@ def plot_claims_by_draw(pooled: dict, names: list[str] | None = None):
     ax.grid(axis="y", visible=False)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12 - 0.6 / len(names)), ncol=3, fontsize=9)
     fig.tight_layout()
+    return fig
+
+
+VERDICT_COLORS = {"holds": "tab:green", "refuted": "tab:red", "not established": "0.45"}
+"""a draw's verdict on its own trials -> the colour of its row in a forest"""
+
+
+def _finite(v) -> bool:
+    return v is not None and bool(np.isfinite(v))
+
+
+def plot_forest(pooled: dict, name: str, ax=None):
+    """A forest of one claim pooled over draws (``pooled["claims"][name]``,
+    :func:`companion.studies.draws.pooled`): one row per draw, its estimate with its
+    within-draw 95% interval, coloured by that draw's own verdict (:data:`VERDICT_COLORS`;
+    an unbounded interval is drawn as the dot alone), then the DerSimonian-Laird
+    random-effects estimate (open diamond, where two draws have a standard error) and last
+    the pooled row, the mean over draws with its 95% t interval (the verdict over draws),
+    in the claim's own units, labelled with the verdict over draws; the dashed line is the
+    claim's threshold. The title gives the claim's words, the three counts and I-squared
+    (a dash where fewer than two draws have a within-draw standard error)."""
+    use_style()
+    c = pooled["claims"][name]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.2, 0.32 * (c["draws"] + 2) + 1.0))
+    n = c["draws"]
+    for d, (est, (lo, hi), v) in enumerate(zip(c["per_draw"], c["within_draw"], c["verdicts"])):
+        y = n + 1 - d
+        if _finite(lo) and _finite(hi):
+            ax.plot([lo, hi], [y, y], color=VERDICT_COLORS[v], lw=1.4)
+        ax.plot(est, y, "o", ms=4.5, color=VERDICT_COLORS[v])
+    if c.get("re_estimate") is not None:
+        ax.plot([c["re_lo"], c["re_hi"]], [1, 1], color="0.3", lw=1.4)
+        ax.plot(c["re_estimate"], 1, "D", ms=6, mfc="white", mec="0.2")
+    if _finite(c["lo"]) and _finite(c["hi"]):
+        ax.plot([c["lo"], c["hi"]], [0, 0], color="black", lw=3.5, solid_capstyle="butt")
+    ax.plot(c["estimate"], 0, "D", ms=7, color="black")
+    ax.axvline(c.get("threshold", 0.0), color="0.3", lw=0.8, ls="--")
+    labels = [f"seed {s}" for s in pooled["seeds"]] + ["random effects (DL)", f"pooled: {c['verdict']}"]
+    ax.set_yticks(range(n + 1, -1, -1), labels, fontsize=8)
+    ax.set_ylim(-0.7, n + 1.7)
+    ax.grid(axis="y", visible=False)
+    ax.tick_params(axis="x", labelsize=8)
+    i2 = "—" if c.get("i2") is None else f"{c['i2']:.0%}"
+    ax.set_title(f"{textwrap.fill(words(name), 50)}\n{c['holds_in']} hold, "
+                 f"{c['unsettled_in']} not established, {c['refuted_in']} refuted; I² {i2}", fontsize=8, loc="left")
+    if c.get("unit"):
+        ax.set_xlabel(c["unit"], fontsize=8)
+    return ax.figure
+
+
+def plot_forests(pooled: dict, names: list[str] | None = None, ncols: int = 2):
+    """:func:`plot_forest` for each claim of ``pooled`` (all by default), a grid of small
+    forests ``ncols`` wide, with one legend of the draws' verdicts below."""
+    use_style()
+    names = names or list(pooled["claims"])
+    rows = -(-len(names) // ncols)
+    height = (0.3 * (pooled["draws"] + 2) + 1.35) * rows + 0.7   # 0.7 in for the legend
+    fig, axes = plt.subplots(rows, ncols, figsize=(4.3 * ncols, height), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        plot_forest(pooled, name, ax=ax)
+    for ax in list(axes.flat)[len(names):]:
+        ax.set_visible(False)
+    handles = [plt.Line2D([], [], color=col, marker="o", lw=1.4, label=f"a draw where it {v}"
+                          if v != "not established" else "a draw where it is not established")
+               for v, col in VERDICT_COLORS.items()]
+    handles += [plt.Line2D([], [], color="0.2", marker="D", mfc="white", lw=1.4, label="random effects (DL), 95%"),
+                plt.Line2D([], [], color="black", marker="D", lw=3.5, label="pooled over draws, 95% t interval")]
+    fig.tight_layout(rect=(0, 0.7 / height, 1, 1))
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8.5, frameon=False)
     return fig

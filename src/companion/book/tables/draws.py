@@ -88,16 +88,48 @@ def _settle_cell(c: dict) -> str:
     from companion.studies.draws import settle
 
     s = settle(c)
-    return "—" if s is None else f"{draws_count(s[1], about=False)} to {s[0]}"
+    return "—" if s is None else f"{draws_count(s[1], about=False)} to {s[0]} it"
+
+
+FUTURE = "size of a future study: draws for 80% power (not a verdict)"
+"""the claims table's column of :func:`companion.studies.draws.settle`'s draws"""
+
+
+def counts_text(c: dict) -> str:
+    """The three counts of a claim pooled over draws, side by side, as every page gives
+    them: ``"holds in 1, not established in 1, refuted in 3 of 5 draws"``."""
+    return (f"holds in {c['holds_in']}, not established in {c['unsettled_in']}, refuted in "
+            f"{c['refuted_in']} of {c['draws']} draws")
+
+
+def spread_text(c: dict) -> str:
+    """The spread between draws of a pooled claim: ``"sd 0.0221 between draws, I² 48%"``
+    (I² over the draws with a within-draw standard error, their count said where some draw
+    has none; no I² with fewer than two)."""
+    sd = "—" if c.get("between_sd") is None else figures(c["between_sd"], 3)
+    k, n = c.get("se_draws") or 0, c["draws"]
+    if c.get("i2") is None:
+        return f"sd {sd} between draws, no I² with {k} of {n} draws having a within-draw standard error"
+    some = "" if k == n else f" over the {k} of {n} draws with a within-draw standard error"
+    return f"sd {sd} between draws, I² {c['i2']:.0%}{some}"
+
+
+def random_effects_text(c: dict) -> str:
+    """The DerSimonian-Laird random-effects estimate with its 95% interval,
+    ``"0.233 [0.202, 0.263]"``, or a dash where fewer than two draws have a standard error."""
+    return "—" if c.get("re_estimate") is None else interval(c["re_estimate"], c["re_lo"], c["re_hi"])
 
 
 def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     """Each claim pooled over draws (the draw as the unit): the mean effect with its 95% t
-    interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds on
-    its own trials, the within-draw intervals' widths beside the between-draw spread, and
-    for a claim not established the draws that would establish or refute it at its
-    observed effect with 80% power (:func:`companion.studies.draws.settle`);
-    rows (list, claim), the paper's claims first, each list its own Holm family."""
+    interval over draws, the Holm-adjusted p, the verdict, the draws in which it holds, is
+    not established and is refuted on its own trials (:func:`counts_text`'s counts), the
+    between-draw spread, I-squared and the DerSimonian-Laird random-effects estimate
+    (:func:`companion.studies.draws.heterogeneity`) beside the within-draw intervals'
+    widths, and for a claim not established the size of a future study, the draws at which
+    the test over draws would have 80% power to establish or refute it at its observed
+    effect (:func:`companion.studies.draws.settle`; a size, not a verdict); rows (list,
+    claim), the paper's claims first, each list its own Holm family."""
     from companion.racing.results import FAMILIES, family
 
     lists = {name: c.get("list", family(name)) for name, c in pooled["claims"].items()}
@@ -112,10 +144,14 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
                       "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
                       ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
                       "verdict over draws": c["verdict"],
-                      "holds in draws": f"{c['holds_in']} of {c['draws']}",
-                      "spread between draws (sd)": figures(float(np.std(c["per_draw"], ddof=1)) if c["draws"] > 1 else 0.0, 2),
+                      "draws: holds / not established / refuted":
+                          f"{c['holds_in']} / {c['unsettled_in']} / {c['refuted_in']} of {c['draws']}",
+                      "spread between draws (sd)": "—" if c["between_sd"] is None else figures(c["between_sd"], 2),
+                      "I²": "—" if c["i2"] is None else f"{c['i2']:.0%}" + (
+                          "" if c["se_draws"] == c["draws"] else f" ({c['se_draws']} draws)"),
+                      "random effects (DL) [95%]": random_effects_text(c),
                       "mean width of a draw's interval": figures(float(np.mean(widths)), 2) if widths else "—",
-                      "draws to settle it (80% power)": _settle_cell(c)}
+                      FUTURE: _settle_cell(c)}
     out = pd.DataFrame(rows).T
     out.index.names = ["list", "claim"]
     return out
@@ -123,17 +159,20 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
 
 def readings_counts(over: dict | None) -> dict[str, str]:
     """Glue values for each claim of :func:`companion.studies.draws.pooled_readings`:
-    ``r_<key>_holds`` ("2 of 5"), ``r_<key>_refuted`` and ``r_<key>_pooled`` (the verdict
-    over the draws), ``<key>`` from :data:`companion.studies.readings.KEYS`; dashes when
-    there are no pooled readings."""
+    ``r_<key>_holds`` ("2 of 5"), ``r_<key>_unsettled`` and ``r_<key>_refuted`` (the draws
+    where it is not established and refuted), ``r_<key>_pooled`` (the verdict over the
+    draws) and ``r_<key>_spread`` (:func:`spread_text`), ``<key>`` from
+    :data:`companion.studies.readings.KEYS`; dashes when there are no pooled readings."""
     from companion.studies import readings
 
     out = {}
     for name, key in readings.KEYS.items():
         o = over[name] if over else None
         out[f"r_{key}_holds"] = f"{o['holds_in']} of {o['draws']}" if o else "—"
+        out[f"r_{key}_unsettled"] = f"{o['verdicts'].count('not established')}" if o else "—"
         out[f"r_{key}_refuted"] = f"{o['verdicts'].count('refuted')}" if o else "—"
         out[f"r_{key}_pooled"] = o["verdict"] if o else "not computed"
+        out[f"r_{key}_spread"] = spread_text(o) if o else "—"
     return out
 
 

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from companion.book.tables.draws import draws_count, readings_counts
+from companion.book.tables.draws import counts_text, draws_count, readings_counts, spread_text
 
 if TYPE_CHECKING:
     from companion.racing.table2 import Table2
@@ -55,10 +55,12 @@ def claim_words(claims: Sequence[Claim], pooled: Mapping | None,
     """For each glue prefix ``key`` of ``names`` (prefix -> claim name), the claim of
     ``claims`` (this draw's) in three glue values: ``<key>_verdict``, ``<key>_effect``
     (the estimate with its 95% interval, three significant figures) and ``<key>_draws``,
-    its count over the draws of ``pooled`` (:func:`companion.studies.draws.pooled`; None
-    when there are no draws): the draws in which it holds, its verdict pooled over them
-    and, for a claim not established, the draws that would settle it
-    (:func:`companion.studies.draws.settle`)."""
+    its counts over the draws of ``pooled`` (:func:`companion.studies.draws.pooled`; None
+    when there are no draws): the draws in which it holds, is not established and is
+    refuted (:func:`companion.book.tables.draws.counts_text`), the spread between them
+    (:func:`companion.book.tables.draws.spread_text`), its verdict pooled over them and,
+    for a claim not established, the size of a future study that would settle it, said
+    as such (:func:`companion.studies.draws.settle`)."""
     from companion.studies.draws import settle
 
     verdict = {c.name: c for c in claims}
@@ -69,9 +71,10 @@ def claim_words(claims: Sequence[Claim], pooled: Mapping | None,
         out[f"{key}_effect"] = f"{v.estimate:.3g} [{v.lo:.3g}, {v.hi:.3g}]"
         c = pooled["claims"][name] if pooled else None
         s = settle(c) if c else None   # draws to settle a claim not established
-        out[f"{key}_draws"] = (f"over the draws it holds in {c['holds_in']} of {c['draws']}; "
+        out[f"{key}_draws"] = (f"over the draws it {counts_text(c)} ({spread_text(c)}); "
                                f"pooled over them, {c['verdict']}"
-                               + (f", and {draws_count(s[1])} would {s[0]} it" if s else "")
+                               + (f"; the size of a future study, not a verdict: {draws_count(s[1])} "
+                                  f"would have 80% power to {s[0]} it" if s else "")
                                if c else "its count over draws is in chapter 11 once `make draws` has run")
     return out
 
