@@ -81,8 +81,8 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         mu1 = train(1, args.curve_steps, seed, args.preset)
         t1 = time.perf_counter() - t
-        print(f"seed {seed}: straight expert {args.straight_steps} steps in {t0:.0f} s, "
-              f"curved expert {args.curve_steps} steps in {t1:.0f} s")
+        print(f"seed {seed}: straight expert {args.straight_steps} steps in {t0:.3g} s, "
+              f"curved expert {args.curve_steps} steps in {t1:.3g} s")
         for det in (True, False):
             tag = "deterministic" if det else "sampled"
             a = row(f"PPO mu_0 seed {seed} {tag}", as_policy(mu0, det), args.episodes, 10_000)

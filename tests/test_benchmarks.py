@@ -136,7 +136,11 @@ assert {condition}
 
 def test_ci_seeds_runs_each_chapter_per_seed(tmp_path, monkeypatch, capsys):
     for name in ("COMPANION_PROFILE", "COMPANION_PROGRESS", "OMP_NUM_THREADS", "COMPANION_SEED"):
-        monkeypatch.delenv(name, raising=False)   # main sets them: put back after the test
+        # main sets them: put back after the test (setenv first, so that monkeypatch records
+        # a variable that was not set and deletes it again; a bare delenv of an absent one
+        # records nothing, and main's COMPANION_SEED=7 leaked into the next test's kernel)
+        monkeypatch.setenv(name, "")
+        monkeypatch.delenv(name)
     good, bad = tmp_path / "good.md", tmp_path / "bad.md"
     good.write_text(CHAPTER.format(condition='os.environ["COMPANION_SEED"] == "7"'))   # the seed reaches the kernel
     bad.write_text(CHAPTER.format(condition="1 == 2"))

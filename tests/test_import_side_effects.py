@@ -25,7 +25,9 @@ from companion.pipeline import numerics, session, sources
 
 AUTOGROUP = "/proc/self/autogroup"
 NICE = 5
-"""the nice value the probes start at, so that a renice by the session would show"""
+"""how much nicer than this process the probes start, so that a renice by the session would show"""
+START = min(os.nice(0) + NICE, 19)
+"""the nice value the probes start at (under make test's ``nice -n 19``, 19)"""
 
 STATE = """
 def state():
@@ -83,9 +85,9 @@ def test_the_session_installs_pins_renices_and_quiets_the_pool():
     assert after["environ"] == {**before["environ"], **numerics.PINS, "ATEN_CPU_CAPABILITY": "default"}
     new = [f for f in after["filters"] if f not in before["filters"]]
     assert len(new) == 1 and "A worker stopped" in new[0] and "ignore" in new[0], new
-    assert after["nice"] == before["nice"] == NICE
+    assert after["nice"] == before["nice"] == START
     if before["autogroup"]:   # autogroups on: the kernel-like session leader keeps its low priority
-        assert after["autogroup"].split()[-1] == str(NICE), after["autogroup"]
+        assert after["autogroup"].split()[-1] == str(START), after["autogroup"]
 
 
 EDIT_WITHOUT_A_SESSION = """

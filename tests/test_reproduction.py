@@ -3,6 +3,7 @@
 import numpy as np
 
 from companion import paper
+from companion.pipeline import profiles
 from companion.book.claims import words
 from companion.book import reproduction
 from companion.racing import results, table2
@@ -48,7 +49,7 @@ def test_table2_rows_compare_each_number():
 
 def test_results_table_has_claims_with_intervals():
     res = synthetic_result()
-    table = reproduction.results_table(fake_table2(), res)
+    table = reproduction.results_table(profiles.Config("ci"), fake_table2(), res)
     lists = res.claim_lists()
     ours_n = len(lists[results.OURS])
     claims = table.loc[f"Figure 2b, the paper's claims about Fig. 2b (ci, {res.trials} trials, Holm over these {len(paper.PAPER_CLAIMS)})"]

@@ -19,6 +19,7 @@ import pandas as pd
 
 import companion
 from companion.bandit.model import example1
+from companion.pipeline import profiles
 from companion.pipeline.layers import LAYERS, layer_of
 from companion.paper import PAPER_CLAIMS, PAPER_EXAMPLE1, PAPER_TABLE2
 from companion.racing.results import run_experiment
@@ -72,15 +73,15 @@ def claim_rows(result) -> list[dict]:
     return rows
 
 
-def results_table(table2=None, transfer_result=None):
+def results_table(config: profiles.Config, table2=None, transfer_result=None):
     """Paper beside ours for Example 1, Table 2 and Figure 2b's claims (a DataFrame).
 
-    ``table2`` and ``transfer_result`` default to the cached results of the profile in
-    force (:func:`companion.racing.table2.table2`, :func:`companion.racing.results.run_experiment`)."""
+    ``table2`` and ``transfer_result`` default to the cached results of ``config``
+    (:func:`companion.racing.table2.table2`, :func:`companion.racing.results.run_experiment`)."""
     if table2 is None:
-        table2 = build_table2()
+        table2 = build_table2(config)
     if transfer_result is None:
-        transfer_result = run_experiment(sensitivity_study=False)
+        transfer_result = run_experiment(config, sensitivity_study=False)
     rows = example1_rows() + table2_rows(table2) + claim_rows(transfer_result)
     return pd.DataFrame(rows).set_index(["result", "quantity"])
 
