@@ -144,3 +144,13 @@ def test_a_grid_of_forests_has_one_per_claim():
     assert len(shown) == len(p["claims"]) == 3 and len(fig.axes) == 4   # 2 columns, the fourth hidden
     assert len(fig.legends) == 1
     matplotlib.pyplot.close(fig)
+
+
+def test_the_claims_table_is_shown_in_two_parts_that_keep_every_column():
+    p = draws.pooled(draws_fixtures.summaries())
+    verdicts, spread = draw_tables.draws_claims_tables(p)
+    whole = draw_tables.draws_claims_frame(p)
+    assert list(verdicts.data.columns) == list(draw_tables.VERDICT_COLUMNS)
+    assert list(verdicts.data.columns) + list(spread.data.columns) == list(whole.columns)
+    assert draw_tables.FUTURE in spread.data.columns and "I²" in spread.data.columns
+    assert verdicts.data.equals(whole[list(draw_tables.VERDICT_COLUMNS)])

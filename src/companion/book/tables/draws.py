@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from companion.book.claims import list_words, words
-from companion.book.formatting import arm, figures, interval, listed
+from companion.book.formatting import arm, figures, interval, listed, wrapped
 from companion.racing.experts import TRACK_NAMES
 
 
@@ -155,6 +155,20 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     out = pd.DataFrame(rows).T
     out.index.names = ["list", "claim"]
     return out
+
+
+VERDICT_COLUMNS = ("effect over draws [95%]", "Holm p", "verdict over draws",
+                   "draws: holds / not established / refuted")
+"""the columns of :func:`draws_claims_frame` that say the verdict; the others say the spread"""
+
+
+def draws_claims_tables(pooled: dict) -> tuple:
+    """:func:`draws_claims_frame` as two tables that fit the book's column, each wrapped
+    (:func:`companion.book.formatting.wrapped`): the verdicts (:data:`VERDICT_COLUMNS`),
+    then the spread between draws and the size of a future study."""
+    frame = draws_claims_frame(pooled)
+    spread = [c for c in frame.columns if c not in VERDICT_COLUMNS]
+    return wrapped(frame[list(VERDICT_COLUMNS)]), wrapped(frame[spread])
 
 
 def readings_counts(over: dict | None) -> dict[str, str]:
