@@ -362,14 +362,20 @@ def heterogeneity(estimates: Sequence[float], ses: Sequence[float | None], alpha
     return out
 
 
+def by_draw(summaries: Sequence[dict], part: str = "headline") -> dict[str, list[dict]]:
+    """Each claim's JSON form in every draw, name -> list in the summaries' order: the
+    headline claims (``part="headline"``) or the other readings (``"readings"``)."""
+    get = (lambda s: s["headline"]["claims"]) if part == "headline" else (lambda s: s[part])
+    return {name: [get(s)[name] for s in summaries] for name in get(summaries[0])}
+
+
 def pooled_readings(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict[str, dict] | None:
     """:mod:`companion.studies.readings`' claims pooled over the draws as :func:`pooled`
     pools chapter 07's (one Holm list); None if a summary predates them (a draws file
     written before they existed: ``make draws`` adds them)."""
     if not summaries or any("readings" not in s for s in summaries):
         return None
-    per = {name: [s["readings"][name] for s in summaries] for name in summaries[0]["readings"]}
-    return pool_claims(per, lambda name: readings.LIST, alpha)
+    return pool_claims(by_draw(summaries, "readings"), lambda name: readings.LIST, alpha)
 
 
 def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
@@ -397,8 +403,7 @@ def pooled(summaries: Sequence[dict], alpha: float = stats.ALPHA) -> dict:
             v = np.array([r[key] for r in rows])
             table[f"{arm} {key}"] = {"per_draw": v.tolist(), "mean": float(v.mean()), "median": float(np.median(v)),
                                      "sd": float(v.std(ddof=1)) if n > 1 else 0.0, "paper": float(paper)}
-    per = {name: [s["headline"]["claims"][name] for s in summaries] for name in summaries[0]["headline"]["claims"]}
-    claims = pool_claims(per, family, alpha)
+    claims = pool_claims(by_draw(summaries), family, alpha)
     return {"draws": n, "seeds": [s["seed"] for s in summaries], "profile": summaries[0]["profile"],
             "table2": table, "trap": {r: sum(s["trap"][r] for s in summaries) for r in READINGS},
             "trap_with_accepted_experts": {r: sum(s["trap"][r] for s in summaries
@@ -487,12 +492,9 @@ def check_claims(claims: dict[str, dict], per: dict[str, list[dict]], seeds: Seq
 
 
 def _check_heterogeneity(name: str, c: dict, cs: list[dict], alpha: float) -> None:
-    """I-squared and DerSimonian-Laird by their formulas, from each draw's interval."""
-    pairs = []
-    for d in cs:
-        lo, hi, n = d.get("lo"), d.get("hi"), d.get("trials") or 0
-        if lo is not None and hi is not None and n >= 2 and math.isfinite(hi - lo) and hi > lo:
-            pairs.append((d["estimate"], ((hi - lo) / (2 * sps.t.ppf(0.975, n - 1))) ** 2))
+    """I-squared and DerSimonian-Laird by their formulas (not statsmodels), from each draw's
+    estimate and standard error (:func:`within_se`)."""
+    pairs = [(d["estimate"], se ** 2) for d in cs if (se := within_se(d)) is not None]
     if c.get("se_draws") != len(pairs):
         raise AssertionError(f"{name}: {c.get('se_draws')} draws with a standard error, recomputed {len(pairs)}")
     if len(pairs) < 2:
@@ -508,13 +510,6 @@ def _check_heterogeneity(name: str, c: dict, cs: list[dict], alpha: float) -> No
     bad = {k: (c[k], val) for k, val in want.items() if not _close(c[k], val)}
     if bad:
         raise AssertionError(f"{name}: heterogeneity (found, recomputed) {bad}")
-
-
-def by_draw(summaries: Sequence[dict], part: str = "headline") -> dict[str, list[dict]]:
-    """Each claim's JSON form in every draw, name -> list in the summaries' order: the
-    headline claims (``part="headline"``) or the other readings (``"readings"``)."""
-    get = (lambda s: s["headline"]["claims"]) if part == "headline" else (lambda s: s[part])
-    return {name: [get(s)[name] for s in summaries] for name in get(summaries[0])}
 
 
 def check_pooled(pooled_: dict, summaries: Sequence[dict], alpha: float = stats.ALPHA) -> None:

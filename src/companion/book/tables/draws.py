@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from companion.book.claims import list_words, words
+from companion.book.claims import list_words, p_text, words
 from companion.book.formatting import arm, figures, interval, listed, wrapped
 from companion.racing.experts import TRACK_NAMES
 
@@ -141,8 +141,7 @@ def draws_claims_frame(pooled: dict) -> pd.DataFrame:
     for name, c in sorted(pooled["claims"].items(), key=order):
         widths = [hi - lo for lo, hi in c["within_draw"] if lo is not None and hi is not None]
         rows[(list_words(lists[name]), words(name))] = {"effect over draws [95%]": interval(c["estimate"], c["lo"], c["hi"]),
-                      "Holm p": "—" if not np.isfinite(c.get("holm_p", np.nan)) else
-                      ("< 0.0001" if c["holm_p"] < 1e-4 else figures(c["holm_p"], 2)),
+                      "Holm p": p_text(c.get("holm_p", np.nan)),
                       "verdict over draws": c["verdict"],
                       "draws: holds / not established / refuted":
                           f"{c['holds_in']} / {c['unsettled_in']} / {c['refuted_in']} of {c['draws']}",
